@@ -1,0 +1,38 @@
+"""`objnav bench …`: benchmarks that print ratios measured in one run."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from objnav.cli.args import positive_float, positive_int
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser("bench", help="measure speed against baselines")
+    suites = parser.add_subparsers(dest="suite", metavar="SUITE", parser_class=type(parser))
+    suites.required = True
+    log = suites.add_parser(
+        "log", help="log writer and reader: throughput, CPU, seek latency",
+        description="Records synthetic 640x480 RGB-D at 30 Hz plus small topics and compares, "
+                    "in the same run, objnav's writer with the bare mcap Writer and a raw "
+                    "file write; then read throughput and seek latency in a large log.")
+    log.add_argument("--seconds", type=positive_float, default=10.0, metavar="S",
+                     help="seconds of the 30 Hz stream per write measurement (default 10)")
+    log.add_argument("--seek-log-mb", type=positive_int, default=1024, metavar="MB",
+                     help="size of the log for the seek test (default 1024)")
+    log.add_argument("--seeks", type=positive_int, default=50, metavar="N")
+    log.add_argument("--dir", type=Path, default=None, metavar="DIR",
+                     help="where to write the temporary logs (default: the system temp dir)")
+    log.add_argument("--seed", type=int, default=0)
+    log.set_defaults(run=run_log)
+
+
+def run_log(args: argparse.Namespace) -> int:
+    from replay.bench import LogBenchConfig, run_log_bench
+
+    result = run_log_bench(LogBenchConfig(seconds=args.seconds, seek_log_mb=args.seek_log_mb,
+                                          seeks=args.seeks, directory=args.dir, seed=args.seed))
+    print(result.report())
+    return 0 if result.targets_met else 1

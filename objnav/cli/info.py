@@ -1,0 +1,102 @@
+"""`objnav info LOG`: what a log holds, as `ros2 bag info` and `mcap info` show it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from objnav.cli import format as fmt
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser("info", help="summarise a log",
+                                 description="Duration, size, compression, topics with types, "
+                                             "counts and rates, attachments and metadata.")
+    parser.add_argument("log", type=Path, metavar="LOG")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from replay.reader import LogReader
+
+    with LogReader(args.log) as reader:
+        summary = reader.summary()
+    if args.json:
+        print(json.dumps(summary_json(summary), indent=2, sort_keys=True))
+    else:
+        print("\n".join(summary_lines(summary)))
+    return 0
+
+
+def summary_json(summary: Any) -> dict[str, Any]:
+    return {
+        "path": str(summary.path),
+        "size_bytes": summary.size_bytes,
+        "profile": summary.profile,
+        "library": summary.library,
+        "start_ns": summary.start_ns,
+        "end_ns": summary.end_ns,
+        "duration_s": summary.duration_ns / 1e9,
+        "message_count": summary.message_count,
+        "indexed": summary.indexed,
+        "truncated": summary.truncated,
+        "damaged_chunks": summary.damaged_chunks,
+        "chunks": {
+            "count": summary.chunks.count,
+            "compressed_bytes": summary.chunks.compressed_bytes,
+            "uncompressed_bytes": summary.chunks.uncompressed_bytes,
+            "compression": summary.chunks.by_compression,
+        },
+        "topics": [
+            {"topic": t.topic, "type": t.msgtype, "count": t.count,
+             "frequency_hz": round(t.frequency_hz(summary.duration_ns), 6),
+             "encoding": t.message_encoding, "schema_encoding": t.schema_encoding}
+            for t in summary.topics
+        ],
+        "attachments": [{"name": n, "media_type": m, "size_bytes": s}
+                        for n, m, s in summary.attachments],
+        "metadata": summary.metadata,
+    }
+
+
+def summary_lines(summary: Any) -> list[str]:
+    chunks = summary.chunks
+    compression = ", ".join(f"{name}: {count}" for name, count in chunks.by_compression.items())
+    ratio = (f", ratio {chunks.uncompressed_bytes / chunks.compressed_bytes:.2f}"
+             if chunks.compressed_bytes else "")
+    state = "indexed" if summary.indexed else "scanned (no summary)"
+    if summary.truncated:
+        state += ", truncated"
+    if summary.damaged_chunks:
+        state += f", {summary.damaged_chunks} damaged chunks skipped"
+    lines = [
+        f"File:         {summary.path}",
+        f"Size:         {fmt.size(summary.size_bytes)} ({summary.size_bytes} bytes)",
+        f"Profile:      {summary.profile or '(none)'}   library: {summary.library}",
+        f"State:        {state}",
+        f"Messages:     {summary.message_count}",
+    ]
+    if summary.message_count:
+        lines += [
+            f"Duration:     {fmt.duration(summary.duration_ns)}",
+            f"Start:        {fmt.stamp(summary.start_ns)}",
+            f"End:          {fmt.stamp(summary.end_ns)}",
+        ]
+    lines.append(f"Chunks:       {chunks.count} ({compression or 'none'}), "
+                 f"{fmt.size(chunks.compressed_bytes)} stored of "
+                 f"{fmt.size(chunks.uncompressed_bytes)}{ratio}")
+    lines.append(f"Topics:       {len(summary.topics)}")
+    rows = [[t.topic, t.msgtype or "(no schema)", f"{t.count} msgs",
+             f"{t.frequency_hz(summary.duration_ns):.2f} Hz", t.message_encoding]
+            for t in summary.topics]
+    lines += fmt.table(rows)
+    lines.append(f"Attachments:  {len(summary.attachments)}")
+    lines += fmt.table([[name, media, fmt.size(size)] for name, media, size in summary.attachments])
+    lines.append(f"Metadata:     {len(summary.metadata)}")
+    for name, record in summary.metadata.items():
+        lines.append(f"  {name}:")
+        lines += fmt.table([[key, value] for key, value in record.items()], indent="    ")
+    return lines

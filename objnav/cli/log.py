@@ -1,0 +1,126 @@
+"""`objnav log doctor | recover | cat`: check, repair and print logs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from objnav.cli.args import positive_int, seconds
+
+NS_PER_S = 1_000_000_000
+# Window bounds at or above this are absolute UNIX times; below it, seconds from the log start.
+ABSOLUTE_TIME_S = 1e9
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser("log", help="check, repair and print logs",
+                                 description="Tools for one log file.")
+    tools = parser.add_subparsers(dest="log_command", metavar="TOOL",
+                                  parser_class=type(parser))
+    tools.required = True
+
+    doctor = tools.add_parser("doctor", help="check magic, CRCs, indexes and that every "
+                                             "message decodes (exit 0 only when all hold)")
+    doctor.add_argument("log", type=Path, metavar="LOG")
+    doctor.add_argument("--json", action="store_true", help="print the checks as JSON")
+    doctor.set_defaults(run=run_doctor)
+
+    recover = tools.add_parser("recover", help="write a valid, indexed log with every message "
+                                               "readable from a damaged or truncated one")
+    recover.add_argument("log", type=Path, metavar="LOG")
+    recover.add_argument("-o", "--output", type=Path, required=True, metavar="OUT")
+    recover.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    recover.set_defaults(run=run_recover)
+
+    cat = tools.add_parser("cat", help="print messages as JSON lines",
+                           description="One JSON object per message, in log-time order; arrays "
+                                       "longer than --max-items are shown as shape and dtype. "
+                                       "--start/--end are seconds from the log start, or UNIX "
+                                       f"seconds when {ABSOLUTE_TIME_S:.0e} or more.")
+    cat.add_argument("log", type=Path, metavar="LOG")
+    cat.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    cat.add_argument("--start", type=seconds, metavar="S", help="from this time (inclusive)")
+    cat.add_argument("--end", type=seconds, metavar="E", help="up to this time (exclusive)")
+    cat.add_argument("--limit", type=positive_int, metavar="N", help="stop after N messages")
+    cat.add_argument("--max-items", type=positive_int, default=16, metavar="N",
+                     help="summarise arrays longer than N (default 16)")
+    cat.set_defaults(run=run_cat)
+
+
+def run_doctor(args: argparse.Namespace) -> int:
+    from replay.doctor import diagnose
+
+    report = diagnose(args.log)
+    if args.json:
+        print(json.dumps({
+            "path": str(report.path), "healthy": report.healthy, "messages": report.messages,
+            "chunks": report.chunks,
+            "checks": [{"name": c.name, "status": c.status.value, "detail": c.detail}
+                       for c in report.checks],
+        }, indent=2))
+    else:
+        for check in report.checks:
+            detail = f": {check.detail}" if check.detail else ""
+            print(f"{check.status.value:<4} {check.name}{detail}")
+        if report.healthy:
+            print(f"{args.log}: healthy ({report.messages} messages in {report.chunks} chunks)")
+        else:
+            print(f"{args.log}: {len(report.problems)} problems")
+    return 0 if report.healthy else 1
+
+
+def run_recover(args: argparse.Namespace) -> int:
+    from replay.recover import recover
+
+    report = recover(args.log, args.output, overwrite=args.force)
+    lost = (f"; {report.bytes_unread} bytes after byte {report.truncated_at} were incomplete"
+            if report.truncated_at is not None else "")
+    damaged = f", {report.chunks_damaged} damaged chunks skipped" if report.chunks_damaged else ""
+    print(f"{args.output}: saved {report.messages_saved} messages from {report.chunks_read} "
+          f"chunks{damaged}, {report.attachments_saved} attachments, {report.metadata_saved} "
+          f"metadata records{lost}")
+    return 0
+
+
+def _window_ns(value: float | None, log_start_ns: int) -> int | None:
+    if value is None:
+        return None
+    if value >= ABSOLUTE_TIME_S:
+        return round(value * NS_PER_S)
+    return log_start_ns + round(value * NS_PER_S)
+
+
+def run_cat(args: argparse.Namespace) -> int:
+    from replay.jsonify import to_jsonable
+    from replay.reader import LogReader
+
+    with LogReader(args.log) as reader:
+        start = _window_ns(args.start, reader.index.start_ns)
+        end = _window_ns(args.end, reader.index.start_ns)
+        if args.topics:
+            known = {t.topic for t in reader.topics()}
+            missing = [t for t in args.topics if t not in known]
+            if missing:
+                print(f"objnav: warning: {args.log}: no topic {', '.join(missing)} in the log",
+                      file=sys.stderr)
+        out = sys.stdout
+        try:
+            for count, message in enumerate(reader.messages(args.topics, start, end), 1):
+                line = {
+                    "topic": message.topic,
+                    "type": message.msgtype,
+                    "log_time_ns": message.log_time_ns,
+                    "publish_time_ns": message.publish_time_ns,
+                    "sequence": message.sequence,
+                    "message": to_jsonable(message.message, args.max_items),
+                }
+                out.write(json.dumps(line, allow_nan=False) + "\n")
+                if args.limit is not None and count >= args.limit:
+                    break
+            out.flush()
+        except BrokenPipeError:  # `objnav log cat LOG | head` is fine
+            sys.stderr.close()
+    return 0

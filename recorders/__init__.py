@@ -1,0 +1,1 @@
+"""Getting runs into logs: the MCAP log writer and the recorders built on it."""
