@@ -66,18 +66,19 @@ class SceneTexture:
                 + 20 * np.sin((xs + ys) / rng.uniform(8, 20) + phase[2])
             )
         for _ in range(40):  # furniture-like blocks with flat colours
-            x0 = int(rng.integers(0, self.pano_width - 40))
-            y0 = int(rng.integers(height // 3, height - 20))
-            w = int(rng.integers(20, 120))
-            h = int(rng.integers(10, 60))
+            x0 = int(rng.integers(0, self.pano_width))
+            y0 = int(rng.integers(height // 3, height))
+            w = int(rng.integers(1, width // 3 + 2))
+            h = int(rng.integers(1, height // 4 + 2))
             base[y0:y0 + h, x0:x0 + w, :] = rng.uniform(30, 230, size=3)
         base += rng.normal(0.0, 2.0, size=base.shape)  # sensor noise
         self.rgb = np.clip(base, 0, 255).astype(np.uint8)
         floor = np.linspace(0.8, 4.0, height)[:, None] * np.ones((1, self.pano_width))
         wall = 3.0 + 0.8 * np.sin(np.arange(self.pano_width) / 90.0)[None, :]
         self.depth_m = np.minimum(floor[::-1], wall)
-        self.objects = [(1, int(rng.integers(0, self.pano_width - 60))),
-                        (2, int(rng.integers(0, self.pano_width - 60)))]
+        self.object_size = (max(2, width // 8), max(2, height // 8))
+        self.objects = [(1, int(rng.integers(0, self.pano_width - self.object_size[0]))),
+                        (2, int(rng.integers(0, self.pano_width - self.object_size[0])))]
 
     def frame(self, yaw: float) -> Frame:
         shift = int((yaw % (2 * math.pi)) / (2 * math.pi) * self.pano_width)
@@ -85,11 +86,12 @@ class SceneTexture:
         rgb = np.ascontiguousarray(self.rgb[:, columns])
         depth = c.depth_to_millimetres(self.depth_m[:, columns], 0.05, 10.0)
         instances = np.zeros((self.height, self.width), dtype=np.uint16)
+        object_w, object_h = self.object_size
         for instance_id, x in self.objects:
             local = (x - shift) % self.pano_width
-            if local < self.width - 40:
+            if local < self.width - object_w:
                 y0 = self.height // 2
-                instances[y0:y0 + 30, local:local + 40] = instance_id
+                instances[y0:y0 + object_h, local:local + object_w] = instance_id
         return Frame(rgb, depth, instances)
 
 

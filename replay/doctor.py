@@ -75,7 +75,7 @@ def _crc_of_range(stream: IO[bytes], start: int, end: int) -> int:
 def diagnose(path: str | os.PathLike[str]) -> DoctorReport:
     report = DoctorReport(Path(path))
     try:
-        reader = LogReader(path, scan=True, check_encodings=False)
+        reader = LogReader(path, scan=True, check_encodings=False, quiet=True)
     except ReplayError as err:
         report.fail("magic and header", str(err).removeprefix(f"{path}: "))
         return report

@@ -194,14 +194,17 @@ def _index_from_summary(path: Path, stream: IO[bytes], file_size: int,
 
 
 def decompress_chunk(chunk: Chunk) -> bytes:
-    if chunk.compression == "zstd":
-        import zstandard
+    try:
+        if chunk.compression == "zstd":
+            import zstandard
 
-        return bytes(zstandard.decompress(chunk.data, chunk.uncompressed_size))
-    if chunk.compression == "lz4":
-        import lz4.frame
+            return bytes(zstandard.decompress(chunk.data, chunk.uncompressed_size))
+        if chunk.compression == "lz4":
+            import lz4.frame
 
-        return bytes(lz4.frame.decompress(chunk.data))
+            return bytes(lz4.frame.decompress(chunk.data))
+    except Exception as err:  # zstandard.ZstdError, lz4's RuntimeError: damaged data
+        raise McapError(f"{chunk.compression} data does not decompress: {err}") from None
     if chunk.compression == "":
         return bytes(chunk.data)
     raise McapError(f"unsupported chunk compression {chunk.compression!r}")

@@ -16,7 +16,7 @@ def to_jsonable(value: Any, max_items: int | None = DEFAULT_MAX_ITEMS) -> Any:
     ``{"shape": [...], "dtype": "..."}`` (``max_items`` None keeps everything)."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: to_jsonable(getattr(value, f.name), max_items)
-                for f in dataclasses.fields(value)}
+                for f in dataclasses.fields(value) if not f.name.startswith("__")}
     if isinstance(value, np.ndarray):
         if max_items is not None and value.size > max_items:
             return {"shape": list(value.shape), "dtype": str(value.dtype)}

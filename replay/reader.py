@@ -101,8 +101,11 @@ class LogReader:
     """Reads one log. Use as a context manager, or call ``close()``."""
 
     def __init__(self, path: str | os.PathLike[str], *, check_encodings: bool = True,
-                 scan: bool = False) -> None:
-        """Open ``path``; ``scan`` ignores the summary and indexes the file by reading it."""
+                 scan: bool = False, quiet: bool = False) -> None:
+        """Open ``path``; ``scan`` ignores the summary and indexes the file by reading it.
+
+        What was found damaged is in ``warnings`` and, unless ``quiet``, logged as warnings.
+        """
         self.path = Path(path)
         if not self.path.exists():
             raise LogNotFoundError(f"{self.path}: no such file")
@@ -122,8 +125,9 @@ class LogReader:
             raise
         self._decoder = MessageDecoder(self.index.schemas)
         self.warnings: list[str] = self._describe_damage()
-        for warning in self.warnings:
-            log.warning(warning)
+        if not quiet:
+            for warning in self.warnings:
+                log.warning(warning)
 
     # --- what is in the log -------------------------------------------------------------------
 

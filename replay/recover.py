@@ -10,7 +10,7 @@ from mcap.writer import Writer
 
 from objnav import __version__ as objnav_version
 from recorders.mcap.options import Compression
-from replay.atomic import atomic_output
+from replay.atomic import atomic_output, check_output
 from replay.errors import ReplayError
 from replay.reader import LogReader
 
@@ -38,7 +38,8 @@ def recover(source: str | os.PathLike[str], output: str | os.PathLike[str], *,
     src, dst = Path(source), Path(output)
     if dst.exists() and src.exists() and dst.resolve() == src.resolve():
         raise ReplayError(f"{dst}: is the log being recovered; choose another output")
-    with LogReader(src, scan=True, check_encodings=False) as reader:
+    check_output(dst, overwrite=overwrite)
+    with LogReader(src, scan=True, check_encodings=False, quiet=True) as reader:
         index = reader.index
         with atomic_output(dst, overwrite=overwrite) as stream:
             writer = Writer(stream, compression=compression.mcap_type)
