@@ -168,8 +168,9 @@ def real_frames(seed: int) -> list[tuple[npt.NDArray[np.uint8], npt.NDArray[np.u
     for i in range(DISTINCT_FRAMES):
         rgb, depth = sources[i % 2]
         shift = int(rng.integers(-8, 9))
-        noisy = np.roll(rgb, shift, axis=1).astype(np.int16) + rng.normal(0, 1.5, rgb.shape).astype(np.int16)
-        depth_noise = rng.normal(0, 2.0, depth.shape).astype(np.int32)
+        noise = np.asarray(rng.normal(0, 1.5, rgb.shape)).astype(np.int16)
+        noisy = np.roll(rgb, shift, axis=1).astype(np.int16) + noise
+        depth_noise = np.asarray(rng.normal(0, 2.0, depth.shape)).astype(np.int32)
         noisy_depth = np.where(depth > 0, np.roll(depth, shift, axis=1).astype(np.int32) + depth_noise, 0)
         frames.append((np.clip(noisy, 0, 255).astype(np.uint8),
                        np.clip(noisy_depth, 0, 65535).astype(np.uint16)))

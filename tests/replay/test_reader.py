@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from objnav.messages import convert as c
 from recorders.mcap import Compression, LogWriter, WriterOptions
-from replay import LogReader, LogNotFoundError, NotAnMcapError, UnsupportedLogError
+from replay import LogNotFoundError, LogReader, NotAnMcapError, UnsupportedLogError
 from replay.errors import DecodeError
 from tests.replay.foreign import write_json_mcap, write_with_mcap_ros2, write_with_rosbags
 
@@ -124,7 +124,7 @@ def test_undecodable_message_is_a_decode_error(tmp_path: Path) -> None:
         writer.write_serialized("/odom", "nav_msgs/msg/Odometry", b"\x00\x01\x00\x00\x01", 5)
     with LogReader(path) as reader:
         message = next(reader.raw_messages())
-        with pytest.raises(DecodeError, match="/odom.*does not decode as nav_msgs/msg/Odometry"):
+        with pytest.raises(DecodeError, match=r"/odom.*does not decode as nav_msgs/msg/Odometry"):
             reader.decode(message)
 
 

@@ -98,7 +98,7 @@ def test_cat(capsys: pytest.CaptureFixture[str], synthetic_log: Path) -> None:
     assert image["message"]["data"] == {"shape": [64 * 48 * 3], "dtype": "uint8"}
     assert image["message"]["encoding"] == "rgb8"
     odom = next(line for line in lines if line["topic"] == "/odom")
-    assert len(odom["message"]["pose"]["covariance"]) == 36 or "shape" in odom["message"]["pose"]["covariance"]
+    assert odom["message"]["pose"]["covariance"] == {"shape": [36], "dtype": "float64"}
     code, out, _ = run(capsys, "log", "cat", synthetic_log, "--limit", "3")
     assert code == 0 and len(out.splitlines()) == 3
 
