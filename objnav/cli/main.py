@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from objnav import __version__
-from objnav.cli import bench, demo, info, log, record
+from objnav.cli import bench, demo, info, log, record, scene
 from objnav.errors import ObjnavError
 
 PROG = "objnav"
@@ -17,7 +17,7 @@ EXIT_ERROR = 1
 EXIT_USAGE = 2
 
 # Every command group, in the order `objnav --help` lists them.
-COMMANDS = (info, log, record, bench, demo)
+COMMANDS = (info, log, record, scene, bench, demo)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -45,6 +45,10 @@ def register(commands: Any) -> None:
     synthetic.add_argument("--force", action="store_true", help="overwrite LOG if it exists")
     synthetic.set_defaults(run=run_synthetic)
 
+    from objnav.cli.sim import add_record_sim
+
+    add_record_sim(sources)
+
 
 def run_synthetic(args: argparse.Namespace) -> int:
     from recorders.mcap import LogWriter, WriterOptions

@@ -355,12 +355,20 @@ def grid_from_msg(msg: Any) -> Grid:
 
 @dataclass(frozen=True)
 class Detection:
-    """One detected object: COCO class name, confidence, box (x1, y1, x2, y2) in pixels."""
+    """One detected object: COCO class name, confidence, box (x1, y1, x2, y2) in pixels.
+
+    ``position`` is the object's centre in the camera's optical frame (m) where depth gave one;
+    ``pixels`` the number of image pixels that showed it. On the wire (vision_msgs has no field
+    for either) they travel in the hypothesis pose: ``pose.pose.position`` and
+    ``pose.covariance[0]`` (pixels); a detection without a position has covariance[35] = -1.
+    """
 
     class_name: str
     score: float
     box: tuple[float, float, float, float]
     instance_id: str = ""
+    position: tuple[float, float, float] | None = None
+    pixels: int = 0
 
     @property
     def centre(self) -> tuple[float, float]:
@@ -370,12 +378,16 @@ class Detection:
 
 def detection_to_msg(detection: Detection, stamp_ns: int, frame_id: str) -> Any:
     x1, y1, x2, y2 = (float(v) for v in detection.box)
+    covariance = np.zeros(36)
+    covariance[0] = float(detection.pixels)
+    if detection.position is None:
+        covariance[35] = -1.0
     hypothesis = message_class("vision_msgs/msg/ObjectHypothesisWithPose")(
         hypothesis=message_class("vision_msgs/msg/ObjectHypothesis")(
             class_id=detection.class_name, score=float(detection.score)
         ),
         pose=message_class("geometry_msgs/msg/PoseWithCovariance")(
-            pose=pose_to_msg(Pose()), covariance=np.zeros(36)
+            pose=pose_to_msg(Pose(detection.position or (0.0, 0.0, 0.0))), covariance=covariance
         ),
     )
     centre = message_class("vision_msgs/msg/Pose2D")(
@@ -398,8 +410,13 @@ def detection_from_msg(msg: Any) -> Detection:
     best = max(msg.results, key=lambda r: float(r.hypothesis.score))
     cx, cy = float(msg.bbox.center.position.x), float(msg.bbox.center.position.y)
     hw, hh = float(msg.bbox.size_x) / 2.0, float(msg.bbox.size_y) / 2.0
+    covariance = np.asarray(best.pose.covariance, dtype=np.float64)
+    has_position = covariance.size == 36 and covariance[35] >= 0.0
+    p = best.pose.pose.position
     return Detection(str(best.hypothesis.class_id), float(best.hypothesis.score),
-                     (cx - hw, cy - hh, cx + hw, cy + hh), str(msg.id))
+                     (cx - hw, cy - hh, cx + hw, cy + hh), str(msg.id),
+                     (float(p.x), float(p.y), float(p.z)) if has_position else None,
+                     int(covariance[0]) if covariance.size else 0)
 
 
 def detections_to_msg(detections: list[Detection], stamp_ns: int, frame_id: str) -> Any:

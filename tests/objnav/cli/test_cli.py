@@ -160,7 +160,7 @@ def test_record_synthetic_refuses_to_overwrite(capsys: pytest.CaptureFixture[str
 def test_demo_writes_a_new_file_each_time(capsys: pytest.CaptureFixture[str],
                                           tmp_path: Path) -> None:
     for n in (1, 2):
-        code, out, _ = run(capsys, "demo", "--out-dir", tmp_path, "--duration", "0.5")
+        code, out, _ = run(capsys, "demo", "--out-dir", tmp_path, "--max-time", "2")
         assert code == 0
         assert f"demo-{n}.mcap" in out and "log doctor: healthy" in out
 

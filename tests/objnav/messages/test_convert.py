@@ -121,7 +121,7 @@ def test_odometry_twist_path_grid_round_trip() -> None:
 
 
 def test_detections_round_trip() -> None:
-    detections = [c.Detection("cup", 0.9, (10.0, 20.0, 30.0, 60.0), "3"),
+    detections = [c.Detection("cup", 0.9, (10.0, 20.0, 30.0, 60.0), "3", (0.1, -0.2, 2.5), 412),
                   c.Detection("dining table", 0.5, (0.0, 0.0, 320.0, 100.0), "")]
     msg = through_cdr(c.detections_to_msg(detections, 77, "camera"))
     assert c.detections_from_msg(msg) == detections

@@ -1,0 +1,112 @@
+"""The brain: input messages in, output messages out, one deterministic step per message.
+
+It never touches files, clocks or the simulator; time comes only from message stamps. That is
+what makes a live run and its replay the same computation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from objnav.perception.detector import CameraFrame, Detector
+from objnav.policy.base import Observation, Policy
+
+Output = tuple[str, Any, int]
+
+# Pixels are sampled on this stride when measuring the free space ahead.
+CLEARANCE_STRIDE = 4
+
+
+@dataclass(frozen=True)
+class BrainConfig:
+    camera_height_m: float = 0.45
+    robot_radius_m: float = 0.18
+    # Points lower than this are floor, higher than this pass over the robot.
+    obstacle_min_height_m: float = 0.04
+    obstacle_max_height_m: float = 1.0
+
+
+def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
+                    config: BrainConfig) -> float:
+    """Distance (m) to the nearest depth point in the robot's path; inf when none."""
+    depth = depth_mm[::CLEARANCE_STRIDE, ::CLEARANCE_STRIDE].astype(np.float64) / 1000.0
+    rows, cols = depth.shape
+    v = (np.arange(rows) * CLEARANCE_STRIDE)[:, None]
+    u = (np.arange(cols) * CLEARANCE_STRIDE)[None, :]
+    height = config.camera_height_m - (v - intrinsics.cy) * depth / intrinsics.fy
+    lateral = (u - intrinsics.cx) * depth / intrinsics.fx
+    in_path = ((depth > 0) & (np.abs(lateral) < config.robot_radius_m + 0.05)
+               & (height > config.obstacle_min_height_m) & (height < config.obstacle_max_height_m))
+    return float(depth[in_path].min()) if np.any(in_path) else math.inf
+
+
+class Brain:
+    def __init__(self, detector: Detector, policy: Policy, config: BrainConfig | None = None) -> None:
+        self.detector = detector
+        self.policy = policy
+        self.config = config or BrainConfig()
+        self._intrinsics: c.Intrinsics | None = None
+        self._pending: dict[int, dict[str, Any]] = {}
+        self._detections: tuple[c.Detection, ...] = ()
+        self._frame_stamp: int | None = None
+        self._clearance = math.inf
+
+    def on_message(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
+        if topic == Topic.CAMERA_INFO:
+            self._intrinsics = c.camera_info_from_msg(message)
+            return []
+        if topic in (Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.INSTANCES):
+            return self._on_image(topic, message, log_time_ns)
+        if topic == Topic.ODOM:
+            return self._on_odometry(message, log_time_ns)
+        return []
+
+    def _on_image(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
+        stamp = c.time_from_msg(message.header.stamp)
+        parts = self._pending.setdefault(stamp, {})
+        parts[topic] = message
+        needed = {Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE}
+        if self.detector.needs_instances:
+            needed.add(Topic.INSTANCES)
+        if not needed <= parts.keys() or self._intrinsics is None:
+            return []
+        # Older incomplete frames will never complete once a newer one has.
+        for old in [s for s in self._pending if s <= stamp]:
+            del self._pending[old]
+        frame = CameraFrame(
+            stamp_ns=stamp,
+            intrinsics=self._intrinsics,
+            rgb=c.image_from_msg(parts[Topic.COLOR_IMAGE]),
+            depth_mm=c.image_from_msg(parts[Topic.DEPTH_IMAGE]),
+            instances=(c.image_from_msg(parts[Topic.INSTANCES])
+                       if Topic.INSTANCES in parts else None),
+        )
+        self._detections = tuple(self.detector.detect(frame))
+        self._frame_stamp = stamp
+        self._clearance = front_clearance(frame.depth_mm, frame.intrinsics, self.config)
+        frame_id = str(parts[Topic.COLOR_IMAGE].header.frame_id)
+        return [(Topic.DETECTIONS, c.detections_to_msg(list(self._detections), stamp, frame_id),
+                 log_time_ns)]
+
+    def _on_odometry(self, message: Any, log_time_ns: int) -> list[Output]:
+        odom = c.odometry_from_msg(message)
+        action = self.policy.act(Observation(
+            stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
+            frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
+            intrinsics=self._intrinsics))
+        outputs: list[Output] = []
+        if action.decision is not None:
+            outputs.append((Topic.DECISION, c.decision_to_msg(action.decision), log_time_ns))
+        outputs.append((Topic.CMD_VEL, c.twist_to_msg(action.velocity), log_time_ns))
+        return outputs
+
+    @property
+    def detections(self) -> tuple[c.Detection, ...]:
+        return self._detections

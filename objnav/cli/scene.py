@@ -1,0 +1,5 @@
+"""`objnav scene check | generate`."""
+
+from objnav.cli.sim import register_scene as register
+
+__all__ = ["register"]

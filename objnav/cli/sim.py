@@ -1,0 +1,152 @@
+"""`objnav record sim` and `objnav scene …`: simulated episodes and scene files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+from objnav.cli.args import positive_float, positive_int
+
+
+def add_record_sim(sources: Any) -> None:
+    from objnav.policy import Strategy
+
+    sim = sources.add_parser(
+        "sim", help="a closed-loop episode in the simulated apartment",
+        description="Renders the scene (PyBullet TinyRenderer), runs the brain (oracle detector "
+                    "and the chosen strategy) in a closed loop, and records every topic, the "
+                    "scene, the configuration and the run metadata into LOG.")
+    sim.add_argument("-o", "--output", type=Path, required=True, metavar="LOG")
+    sim.add_argument("--scene", default="apartment",
+                     help="a scene name from datasets/scenes or a path to a .toml (default apartment)")
+    sim.add_argument("--target", default="cup", help="COCO class to find (default cup)")
+    sim.add_argument("--strategy", type=Strategy, choices=list(Strategy), default=Strategy.RANDOM)
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--max-time", type=positive_float, default=300.0, metavar="S",
+                     help="episode limit in sim seconds (default 300)")
+    sim.add_argument("--width", type=positive_int, default=320)
+    sim.add_argument("--height", type=positive_int, default=240)
+    sim.add_argument("--camera-rate", type=positive_float, default=5.0, metavar="HZ")
+    sim.add_argument("--control-rate", type=positive_float, default=10.0, metavar="HZ")
+    sim.add_argument("--depth-noise", action="store_true", help="Kinect-like depth noise")
+    sim.add_argument("--detector-noise", action="store_true",
+                     help="oracle misses 10 %%, jitters boxes by 2 px, takes laptops for TVs 10 %%")
+    sim.add_argument("--png", type=Path, default=None, metavar="FILE",
+                     help="also write the trajectory over the floor plan (default LOG.png)")
+    sim.add_argument("--force", action="store_true", help="overwrite LOG if it exists")
+    sim.set_defaults(run=run_record_sim)
+
+
+def episode_config(args: argparse.Namespace) -> Any:
+    from objnav.perception.oracle import OracleConfig
+    from recorders.sim.camera import CameraConfig
+    from recorders.sim.episode import EpisodeConfig
+    from recorders.sim.errors import SimError
+
+    try:
+        camera = CameraConfig(width=args.width, height=args.height, depth_noise=args.depth_noise)
+    except ValueError as err:
+        raise SimError(str(err)) from None
+    oracle = (OracleConfig(miss_rate=0.1, box_jitter_px=2.0, confusion_rate=0.1)
+              if args.detector_noise else OracleConfig())
+    return EpisodeConfig(scene=args.scene, target=args.target, strategy=args.strategy,
+                         seed=args.seed, max_time_s=args.max_time,
+                         control_rate_hz=args.control_rate, camera_rate_hz=args.camera_rate,
+                         camera=camera, oracle=oracle)
+
+
+def record_episode(config: Any, output: Path, force: bool, png: Path | None) -> Any:
+    """Run and record one episode with a progress bar; returns its result."""
+    import time
+
+    from tqdm import tqdm
+
+    from recorders.mcap import LogWriter
+    from recorders.sim.episode import resolve_scene
+    from recorders.sim.plot import plot_episode
+    from recorders.sim.scene import load_scene
+
+    scene = load_scene(resolve_scene(config.scene))  # fail on a bad scene before creating LOG
+    started = time.perf_counter()
+    bar = tqdm(total=config.max_time_s, unit="sim s", desc=f"{config.target} seed {config.seed}",
+               leave=False, bar_format="{desc}: {n:.1f}/{total:.0f} sim s {bar} {postfix}")
+    last = [0.0]
+
+    def progress(sim_s: float) -> None:
+        sim_s = min(sim_s, config.max_time_s)
+        if sim_s - last[0] >= 1.0 or sim_s >= config.max_time_s:
+            bar.update(sim_s - last[0])
+            last[0] = sim_s
+            bar.set_postfix_str(f"{sim_s / max(time.perf_counter() - started, 1e-9):.1f}x real time")
+
+    from recorders.sim.episode import run_episode
+
+    try:
+        with LogWriter(output, overwrite=force) as writer:
+            result = run_episode(config, writer, progress)
+    except BaseException:
+        bar.close()
+        raise
+    bar.close()
+    picture = png or output.with_suffix(".png")
+    tmp = picture.with_name(f".{picture.name}.{os.getpid()}.partial.png")
+    plot_episode(scene, result.trajectory, config.target,
+                 f"{config.target}, {config.strategy.value}, seed {config.seed}\n"
+                 f"{result.summary_line()}", tmp)
+    os.replace(tmp, picture)
+    return result
+
+
+def run_record_sim(args: argparse.Namespace) -> int:
+    config = episode_config(args)
+    result = record_episode(config, args.output, args.force, args.png)
+    print(f"{args.output}: {result.summary_line()}")
+    return 0
+
+
+def register_scene(commands: Any) -> None:
+    parser = commands.add_parser("scene", help="check and generate scene files")
+    tools = parser.add_subparsers(dest="scene_command", metavar="TOOL", parser_class=type(parser))
+    tools.required = True
+    check = tools.add_parser("check", help="validate a scene file (name or path)")
+    check.add_argument("scene", metavar="SCENE")
+    check.set_defaults(run=run_scene_check)
+    generate = tools.add_parser(
+        "generate", help="a random apartment from placement rules",
+        description="Writes a varied apartment (rooms, sizes, furniture, objects) from placement "
+                    "rules; the same seed gives the same file byte for byte, and every generated "
+                    "scene validates and has every room reachable.")
+    generate.add_argument("--seed", type=int, required=True)
+    generate.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    generate.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    generate.set_defaults(run=run_scene_generate)
+
+
+def run_scene_check(args: argparse.Namespace) -> int:
+    from recorders.sim.episode import resolve_scene
+    from recorders.sim.reachability import free_space
+    from recorders.sim.scene import load_scene
+
+    path = resolve_scene(args.scene)
+    scene = load_scene(path)
+    space = free_space(scene, 0.18)
+    classes = sorted({cls for _, cls in scene.detectables()})
+    print(f"{path}: valid: {len(scene.rooms)} rooms, {len(scene.doors)} doors, "
+          f"{len(scene.furniture)} furniture, {len(scene.objects)} objects, "
+          f"{len(classes)} classes, {int(space.regions.max())} connected free region(s)")
+    return 0
+
+
+def run_scene_generate(args: argparse.Namespace) -> int:
+    from recorders.sim.generator import generate_scene
+    from recorders.sim.scene import dump_scene
+    from replay.atomic import atomic_output
+
+    scene = generate_scene(args.seed)
+    with atomic_output(args.output, overwrite=args.force) as stream:
+        stream.write(dump_scene(scene).encode())
+    print(f"{args.output}: {len(scene.rooms)} rooms, {len(scene.furniture)} furniture, "
+          f"{len(scene.objects)} objects")
+    return 0

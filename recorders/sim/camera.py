@@ -1,0 +1,45 @@
+"""The RGB-D camera: intrinsics, depth range and the Kinect-like noise model."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from objnav.messages.convert import Intrinsics
+
+MAX_WIDTH, MAX_HEIGHT = 640, 480
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    width: int = 320
+    height: int = 240
+    hfov_rad: float = math.pi / 3
+    near_m: float = 0.05
+    far_m: float = 10.0
+    height_m: float = 0.45  # above the floor, on the robot's top plate
+    depth_noise: bool = False
+
+    def __post_init__(self) -> None:
+        if not (16 <= self.width <= MAX_WIDTH and 12 <= self.height <= MAX_HEIGHT):
+            raise ValueError(f"camera resolution {self.width}x{self.height} is outside "
+                             f"16x12 .. {MAX_WIDTH}x{MAX_HEIGHT}")
+        if not 0 < self.hfov_rad < math.pi:
+            raise ValueError(f"horizontal field of view {self.hfov_rad} rad is not in (0, pi)")
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return Intrinsics.from_horizontal_fov(self.width, self.height, self.hfov_rad)
+
+    @property
+    def vfov_deg(self) -> float:
+        return math.degrees(2 * math.atan(math.tan(self.hfov_rad / 2) * self.height / self.width))
+
+
+def kinect_noise(depth_m: npt.NDArray[np.float64], rng: np.random.Generator) -> npt.NDArray[np.float64]:
+    """Axial noise growing with the square of the distance (Nguyen et al., 2012)."""
+    sigma = 0.0012 + 0.0019 * (depth_m - 0.4) ** 2
+    return depth_m + rng.normal(0.0, 1.0, depth_m.shape) * sigma

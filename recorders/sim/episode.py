@@ -1,0 +1,295 @@
+"""The closed loop: the simulator renders, the brain decides, the robot moves; all recorded.
+
+Each control step at time t: camera topics (on camera ticks), odometry and ground truth are
+published at t; the brain's outputs are logged at t; the success test runs; then the robot
+executes /cmd_vel for one step. Randomness comes from one seed, split per consumer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from enum import StrEnum
+from functools import partial
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from objnav.brain import Brain, BrainConfig
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from objnav.paths import datasets_dir
+from objnav.perception.oracle import OracleConfig, OracleDetector
+from objnav.policy import PolicyConfig, Strategy, make_policy
+from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
+from recorders.sim.camera import CameraConfig
+from recorders.sim.errors import SceneError, SimError
+from recorders.sim.geometry import Rect
+from recorders.sim.reachability import FreeSpace, free_space
+from recorders.sim.robot import PlanarPose, Robot, RobotConfig
+from recorders.sim.scene import Scene, load_scene
+from recorders.sim.world import Frame, SimWorld, instance_table
+
+T = TypeVar("T")
+NS_PER_S = 1_000_000_000
+EPOCH_NS = 1_700_000_000 * NS_PER_S  # sim time 0 in log time
+
+
+class Outcome(StrEnum):
+    SUCCESS = "success"
+    TIMEOUT = "timeout"
+
+
+class FailureCause(StrEnum):
+    NONE = ""
+    NEVER_SAW_TARGET = "never saw the target"
+    SAW_TARGET_NOT_REACHED = "saw the target but did not reach it"
+    STUCK = "stuck"
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    scene: str = "apartment"
+    target: str = "cup"
+    strategy: Strategy = Strategy.RANDOM
+    seed: int = 0
+    max_time_s: float = 300.0
+    control_rate_hz: float = 10.0
+    camera_rate_hz: float = 5.0
+    success_radius_m: float = 1.0
+    min_start_distance_m: float = 3.0
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+
+    def __post_init__(self) -> None:
+        if self.max_time_s <= 0:
+            raise SimError(f"max time must be positive, got {self.max_time_s}")
+        if self.camera_rate_hz <= 0 or self.control_rate_hz <= 0:
+            raise SimError("rates must be positive")
+        ratio = self.control_rate_hz / self.camera_rate_hz
+        if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
+            raise SimError(f"the control rate ({self.control_rate_hz} Hz) must be a multiple of "
+                           f"the camera rate ({self.camera_rate_hz} Hz)")
+
+    def to_json(self) -> str:
+        def plain(value: Any) -> Any:
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in sorted(value.items())}
+            if isinstance(value, list | tuple):
+                return [plain(v) for v in value]
+            return value.value if isinstance(value, StrEnum) else value
+        return json.dumps(plain(asdict(self)), indent=2, sort_keys=True)
+
+
+@dataclass
+class EpisodeResult:
+    outcome: Outcome
+    cause: FailureCause
+    time_s: float
+    path_length_m: float
+    start: PlanarPose
+    end: PlanarPose
+    target_seen: bool
+    trajectory: list[tuple[float, float, float]]  # (t, x, y)
+    decisions: int = 0
+    frames: int = 0
+    messages: int = 0
+    wall_s: float = 0.0
+    stage_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.time_s / self.wall_s if self.wall_s > 0 else math.inf
+
+    def summary_line(self) -> str:
+        if self.outcome is Outcome.SUCCESS:
+            head = f"success in {self.time_s:.1f} s"
+        else:
+            head = f"timeout after {self.time_s:.1f} s ({self.cause.value})"
+        return f"{head}, path {self.path_length_m:.2f} m"
+
+
+def resolve_scene(scene: str) -> Path:
+    """A scene name from datasets/scenes, or a path to a scene file."""
+    candidate = Path(scene)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return candidate
+    named = datasets_dir() / "scenes" / f"{scene}.toml"
+    if not named.exists():
+        known = sorted(p.stem for p in (datasets_dir() / "scenes").glob("*.toml"))
+        raise SceneError(f"{scene}: no such scene (known: {', '.join(known)}; or give a path)")
+    return named
+
+
+def target_footprints(scene: Scene, target: str) -> list[Rect]:
+    rects = [f.footprint for f in scene.furniture if f.coco_class == target]
+    rects += [o.footprint for o in scene.objects if o.coco_class == target]
+    if not rects:
+        classes = sorted({cls for _, cls in scene.detectables()})
+        raise SimError(f"{scene.source or scene.name}: no {target!r} in the scene "
+                       f"(it has: {', '.join(classes)})")
+    return rects
+
+
+def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator,
+                 min_distance: float, success_radius: float) -> PlanarPose:
+    """A random free pose, connected to the target and at least ``min_distance`` from it."""
+    goal_regions: set[int] = set()
+    for rect in targets:
+        goal_regions |= space.regions_near(rect, success_radius)
+    rows, cols = np.nonzero(space.free)
+    candidates = []
+    for row, col in zip(rows, cols, strict=True):
+        if int(space.regions[row, col]) not in goal_regions:
+            continue
+        x, y = space.centre(int(row), int(col))
+        if min(r.distance_to_point(x, y) for r in targets) >= min_distance:
+            candidates.append((x, y))
+    if not candidates:
+        raise SimError("no free start pose reaches the target from "
+                       f"{min_distance} m or more away")
+    x, y = candidates[int(rng.integers(len(candidates)))]
+    return PlanarPose(x, y, float(rng.uniform(-math.pi, math.pi)))
+
+
+def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:
+    counts = np.bincount(frame.instances.reshape(-1))
+    return any(i < len(counts) and counts[i] >= min_pixels for i in target_ids)
+
+
+class _Stages:
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {"render": 0.0, "brain": 0.0, "record": 0.0,
+                                          "physics": 0.0}
+
+    def timed(self, stage: str, action: Callable[[], T]) -> T:
+        start = time.perf_counter()
+        result = action()
+        self.seconds[stage] += time.perf_counter() - start
+        return result
+
+
+def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
+                progress: Callable[[float], None] | None = None) -> EpisodeResult:
+    wall_start = time.perf_counter()
+    scene_path = resolve_scene(config.scene)
+    scene = load_scene(scene_path)
+    targets = target_footprints(scene, config.target)
+    seeds = np.random.SeedSequence(config.seed).spawn(5)
+    start_rng, odom_rng, depth_rng, detector_rng, policy_rng = (np.random.default_rng(s)
+                                                                for s in seeds)
+    space = free_space(scene, config.robot.radius_m)
+    start = sample_start(space, targets, start_rng, config.min_start_distance_m,
+                         config.success_radius_m)
+    world = SimWorld(scene, config.camera, depth_rng)
+    try:
+        return _loop(config, scene, scene_path, targets, start, world, writer, progress,
+                     odom_rng, detector_rng, policy_rng, wall_start)
+    finally:
+        world.close()
+
+
+def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[Rect],
+          start: PlanarPose, world: SimWorld, writer: LogWriter | None,
+          progress: Callable[[float], None] | None, odom_rng: np.random.Generator,
+          detector_rng: np.random.Generator, policy_rng: np.random.Generator,
+          wall_start: float) -> EpisodeResult:
+    classes = instance_table(world.instances)
+    target_ids = {i for i, cls in classes.items() if cls == config.target}
+    detector = OracleDetector(classes, config.oracle, seed=int(detector_rng.integers(2**31)))
+    policy = make_policy(config.strategy, PolicyConfig(
+        target=config.target, max_linear_mps=config.robot.max_linear_mps,
+        max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
+        policy_rng)
+    brain = Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
+                                                robot_radius_m=config.robot.radius_m))
+    robot = Robot(config.robot, start, scene.obstacles(), odom_rng)
+    intrinsics = config.camera.intrinsics
+    stages = _Stages()
+    messages = 0
+
+    def record(topic: str, message: Any, t_ns: int) -> None:
+        nonlocal messages
+        messages += 1
+        if writer is not None:
+            stages.timed("record", partial(writer.write, topic, message, t_ns))
+
+    if writer is not None:
+        writer.attach(Attachment(AttachmentKind.SCENE.file_name, AttachmentKind.SCENE.media_type,
+                                 scene_path.read_bytes()))
+        writer.attach(Attachment(AttachmentKind.CONFIG.file_name, AttachmentKind.CONFIG.media_type,
+                                 config.to_json().encode()))
+        writer.add_run_metadata(RunMetadata(
+            seed=config.seed, target=config.target, strategy=config.strategy.value, source="sim",
+            scene=scene.name, extra={"start": f"{start.x:.3f} {start.y:.3f} {start.yaw:.4f}"}))
+
+    dt = 1.0 / config.control_rate_hz
+    camera_every = round(config.control_rate_hz / config.camera_rate_hz)
+    steps = round(config.max_time_s * config.control_rate_hz)
+    trajectory: list[tuple[float, float, float]] = []
+    frame: Frame | None = None
+    seen = False
+    decisions = frames = 0
+    outcome, t_s = Outcome.TIMEOUT, 0.0
+    for step in range(steps + 1):
+        t_s = step * dt
+        t_ns = EPOCH_NS + round(step * NS_PER_S / config.control_rate_hz)
+        pose = robot.pose
+        trajectory.append((t_s, pose.x, pose.y))
+        inputs: list[tuple[str, Any]] = []
+        if step % camera_every == 0:
+            frame = stages.timed("render", partial(world.render, pose.x, pose.y, pose.yaw))
+            frames += 1
+            inputs += [
+                (Topic.CAMERA_INFO, c.camera_info_to_msg(intrinsics, t_ns, "camera")),
+                (Topic.COLOR_IMAGE, c.image_to_msg(frame.rgb, c.ImageEncoding.RGB8, t_ns, "camera")),
+                (Topic.DEPTH_IMAGE, c.image_to_msg(frame.depth_mm, c.ImageEncoding.TYPE_16UC1,
+                                                   t_ns, "camera")),
+                (Topic.INSTANCES, c.image_to_msg(frame.instances, c.ImageEncoding.TYPE_16UC1,
+                                                 t_ns, "camera")),
+            ]
+        odom_pose = c.Pose.from_xy_yaw(robot.odom.x, robot.odom.y, robot.odom.yaw)
+        inputs.append((Topic.ODOM, c.odometry_to_msg(c.Odometry(t_ns, odom_pose, robot.velocity))))
+        for topic, message in inputs:
+            record(topic, message, t_ns)
+        record(Topic.GROUND_TRUTH_POSE, c.pose_stamped_to_msg(c.StampedPose(
+            t_ns, "map", c.Pose.from_xy_yaw(pose.x, pose.y, pose.yaw))), t_ns)
+        command = c.Velocity()
+        for topic, message in inputs:
+            outputs = stages.timed("brain", partial(brain.on_message, topic, message, t_ns))
+            for out_topic, out_message, out_time in outputs:
+                record(out_topic, out_message, out_time)
+                if out_topic == Topic.CMD_VEL:
+                    command = c.twist_from_msg(out_message)
+                elif out_topic == Topic.DECISION:
+                    decisions += 1
+        if any(d.class_name == config.target for d in brain.detections):
+            seen = True
+        near = min(r.distance_to_point(pose.x, pose.y) for r in targets) <= config.success_radius_m
+        if near and frame is not None and target_in_view(frame, target_ids,
+                                                         config.oracle.min_pixels):
+            outcome = Outcome.SUCCESS
+            break
+        if step == steps:
+            break
+        stages.timed("physics", partial(robot.step, command, dt))
+        if progress is not None:
+            progress(t_s + dt)
+    cause = FailureCause.NONE
+    if outcome is Outcome.TIMEOUT:
+        cause = FailureCause.SAW_TARGET_NOT_REACHED if seen else FailureCause.NEVER_SAW_TARGET
+        recent = [p for p in trajectory if p[0] >= t_s - 30.0]
+        if len(recent) > 1 and max(math.hypot(p[1] - recent[0][1], p[2] - recent[0][2])
+                                   for p in recent) < 0.2:
+            cause = FailureCause.STUCK
+    return EpisodeResult(outcome=outcome, cause=cause, time_s=t_s,
+                         path_length_m=robot.distance_travelled, start=start,
+                         end=PlanarPose(robot.pose.x, robot.pose.y, robot.pose.yaw),
+                         target_seen=seen, trajectory=trajectory, decisions=decisions,
+                         frames=frames, messages=messages,
+                         wall_s=time.perf_counter() - wall_start, stage_s=stages.seconds)

@@ -1,0 +1,175 @@
+"""The scene built in PyBullet (DIRECT mode) and rendered with its CPU TinyRenderer."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Self
+
+import numpy as np
+import numpy.typing as npt
+
+from recorders.sim.quiet import quiet_stdout
+
+with quiet_stdout():  # PyBullet prints its build time from C on import
+    import pybullet
+
+from objnav.messages.convert import depth_to_millimetres
+from recorders.sim.camera import CameraConfig, kinect_noise
+from recorders.sim.scene import Scene, Shape
+from recorders.sim.textures import texture_file
+
+WALL_PIECE_M = 1.5
+
+
+@dataclass(frozen=True)
+class Frame:
+    rgb: npt.NDArray[np.uint8]
+    depth_mm: npt.NDArray[np.uint16]
+    instances: npt.NDArray[np.uint16]
+
+
+@dataclass(frozen=True)
+class Instance:
+    """A detectable thing of the scene: instance ids start at 1 (0 is background)."""
+
+    instance_id: int
+    name: str
+    coco_class: str
+
+
+class SimWorld:
+    """One PyBullet client holding the scene; renders frames from camera poses."""
+
+    def __init__(self, scene: Scene, camera: CameraConfig, rng: np.random.Generator) -> None:
+        self.scene = scene
+        self.camera = camera
+        self._rng = rng
+        with quiet_stdout():
+            self._client = pybullet.connect(pybullet.DIRECT)
+        self._textures: dict[str, int] = {}
+        self.instances: list[Instance] = []
+        self._body_instance: dict[int, int] = {}
+        self._build()
+        self._lut = np.zeros(max(self._body_instance, default=0) + 2, dtype=np.uint16)
+        for body, instance in self._body_instance.items():
+            self._lut[body + 1] = instance
+        self._projection = pybullet.computeProjectionMatrixFOV(
+            camera.vfov_deg, camera.width / camera.height, camera.near_m, camera.far_m,
+            physicsClientId=self._client)
+
+    # --- building -----------------------------------------------------------------------------
+
+    def _texture(self, name: str) -> int:
+        if name not in self._textures:
+            self._textures[name] = pybullet.loadTexture(str(texture_file(name)),
+                                                        physicsClientId=self._client)
+        return self._textures[name]
+
+    def _body(self, shape: Shape, size: tuple[float, float, float], position: tuple[float, ...],
+              yaw: float, colour: tuple[float, float, float], texture: str | None) -> int:
+        rgba = [*colour, 1.0]
+        if shape is Shape.BOX:
+            visual = pybullet.createVisualShape(pybullet.GEOM_BOX,
+                                                halfExtents=[s / 2 for s in size],
+                                                rgbaColor=rgba, physicsClientId=self._client)
+        elif shape is Shape.CYLINDER:
+            visual = pybullet.createVisualShape(pybullet.GEOM_CYLINDER,
+                                                radius=min(size[0], size[1]) / 2, length=size[2],
+                                                rgbaColor=rgba, physicsClientId=self._client)
+        else:
+            visual = pybullet.createVisualShape(pybullet.GEOM_SPHERE, radius=min(size) / 2,
+                                                rgbaColor=rgba, physicsClientId=self._client)
+        body = int(pybullet.createMultiBody(
+            baseMass=0, baseVisualShapeIndex=visual, basePosition=list(position),
+            baseOrientation=pybullet.getQuaternionFromEuler([0, 0, yaw]),
+            physicsClientId=self._client))
+        if texture is not None:
+            pybullet.changeVisualShape(body, -1, textureUniqueId=self._texture(texture),
+                                       rgbaColor=[1, 1, 1, 1], physicsClientId=self._client)
+        return body
+
+    def _detectable(self, body: int, name: str, coco_class: str) -> None:
+        instance_id = len(self.instances) + 1
+        self.instances.append(Instance(instance_id, name, coco_class))
+        self._body_instance[body] = instance_id
+
+    def _build(self) -> None:
+        scene = self.scene
+        for room in scene.rooms:
+            (x0, y0), (x1, y1) = room.min, room.max
+            self._body(Shape.BOX, (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01),
+                       0.0, (1, 1, 1), room.floor)
+        for wall in scene.walls():
+            # Pieces of at most WALL_PIECE_M, so that the texture keeps its detail on long walls.
+            r = wall.rect
+            along_x = r.sx >= r.sy
+            length = r.sx if along_x else r.sy
+            pieces = max(1, math.ceil(length / WALL_PIECE_M))
+            piece = length / pieces
+            for k in range(pieces):
+                offset = -length / 2 + piece * (k + 0.5)
+                cx, cy = (r.cx + offset, r.cy) if along_x else (r.cx, r.cy + offset)
+                size = (piece, r.sy, wall.height) if along_x else (r.sx, piece, wall.height)
+                self._body(Shape.BOX, size, (cx, cy, wall.height / 2), 0.0, (1, 1, 1), "plaster")
+        for furniture in scene.furniture:
+            sz = furniture.size[2]
+            body = self._body(Shape.BOX, furniture.size,
+                              (furniture.center[0], furniture.center[1], sz / 2), furniture.yaw,
+                              furniture.color, furniture.texture)
+            if furniture.coco_class is not None:
+                self._detectable(body, furniture.name, furniture.coco_class)
+        for obj in scene.objects:
+            base = scene.object_base_height(obj)
+            body = self._body(obj.shape, obj.size,
+                              (obj.center[0], obj.center[1], base + obj.size[2] / 2), obj.yaw,
+                              obj.color, None)
+            self._detectable(body, obj.name, obj.coco_class)
+
+    # --- rendering ----------------------------------------------------------------------------
+
+    def render(self, x: float, y: float, yaw: float) -> Frame:
+        """RGB, depth (16UC1 mm, 0 outside the valid range) and instance ids seen from a pose."""
+        camera = self.camera
+        eye = [x, y, camera.height_m]
+        target = [x + math.cos(yaw), y + math.sin(yaw), camera.height_m]
+        view = pybullet.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self._client)
+        _, _, rgba, zbuffer, segmentation = pybullet.getCameraImage(
+            camera.width, camera.height, view, self._projection,
+            renderer=pybullet.ER_TINY_RENDERER, shadow=0,
+            physicsClientId=self._client)
+        shape = (camera.height, camera.width)
+        rgb = np.ascontiguousarray(np.reshape(np.asarray(rgba, dtype=np.uint8),
+                                              (*shape, 4))[:, :, :3])
+        z = np.reshape(np.asarray(zbuffer, dtype=np.float64), shape)
+        near, far = camera.near_m, camera.far_m
+        depth = far * near / (far - (far - near) * z)
+        if camera.depth_noise:
+            depth = kinect_noise(depth, self._rng)
+        depth_mm = depth_to_millimetres(depth, near, far)
+        seg = np.reshape(np.asarray(segmentation, dtype=np.int64), shape)
+        body_ids = np.where(seg >= 0, seg & ((1 << 24) - 1), -1)
+        instances = self._lut[np.clip(body_ids + 1, 0, len(self._lut) - 1)]
+        return Frame(rgb, depth_mm, instances)
+
+    # --- life cycle ---------------------------------------------------------------------------
+
+    def close(self) -> None:
+        if self._client >= 0:
+            pybullet.disconnect(physicsClientId=self._client)
+            self._client = -1
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def instance_table(instances: list[Instance]) -> dict[int, str]:
+    return {i.instance_id: i.coco_class for i in instances}
+
+
+__all__ = ["Frame", "Instance", "SimWorld", "instance_table"]
