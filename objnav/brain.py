@@ -26,7 +26,8 @@ CLEARANCE_STRIDE = 4
 
 @dataclass(frozen=True)
 class BrainConfig:
-    camera_height_m: float = 0.45
+    camera_height_m: float = 0.8
+    camera_pitch_rad: float = 0.26  # downward tilt of the optical axis
     robot_radius_m: float = 0.18
     # Points lower than this are floor, higher than this pass over the robot.
     obstacle_min_height_m: float = 0.04
@@ -40,11 +41,15 @@ def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
     rows, cols = depth.shape
     v = (np.arange(rows) * CLEARANCE_STRIDE)[:, None]
     u = (np.arange(cols) * CLEARANCE_STRIDE)[None, :]
-    height = config.camera_height_m - (v - intrinsics.cy) * depth / intrinsics.fy
+    # Camera frame: x right, y down, z along the optical axis, tilted down by the pitch.
+    y_c = (v - intrinsics.cy) * depth / intrinsics.fy
     lateral = (u - intrinsics.cx) * depth / intrinsics.fx
+    cos_p, sin_p = math.cos(config.camera_pitch_rad), math.sin(config.camera_pitch_rad)
+    ahead = depth * cos_p - y_c * sin_p
+    height = config.camera_height_m - (y_c * cos_p + depth * sin_p)
     in_path = ((depth > 0) & (np.abs(lateral) < config.robot_radius_m + 0.05)
                & (height > config.obstacle_min_height_m) & (height < config.obstacle_max_height_m))
-    return float(depth[in_path].min()) if np.any(in_path) else math.inf
+    return float(ahead[in_path].min()) if np.any(in_path) else math.inf
 
 
 class Brain:

@@ -20,7 +20,9 @@ class CameraConfig:
     hfov_rad: float = math.pi / 3
     near_m: float = 0.05
     far_m: float = 10.0
-    height_m: float = 0.45  # above the floor, on the robot's top plate
+    # A Kinect on a mast, tilted down so that table tops and the floor ahead are both in view.
+    height_m: float = 0.8
+    pitch_rad: float = 0.26  # downward tilt (15 degrees)
     depth_noise: bool = False
 
     def __post_init__(self) -> None:

@@ -207,6 +207,7 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
         max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
         policy_rng)
     brain = Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
+                                                camera_pitch_rad=config.camera.pitch_rad,
                                                 robot_radius_m=config.robot.radius_m))
     robot = Robot(config.robot, start, scene.obstacles(), odom_rng)
     intrinsics = config.camera.intrinsics

@@ -133,8 +133,11 @@ class SimWorld:
         """RGB, depth (16UC1 mm, 0 outside the valid range) and instance ids seen from a pose."""
         camera = self.camera
         eye = [x, y, camera.height_m]
-        target = [x + math.cos(yaw), y + math.sin(yaw), camera.height_m]
-        view = pybullet.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self._client)
+        down = camera.pitch_rad
+        forward = [math.cos(yaw) * math.cos(down), math.sin(yaw) * math.cos(down), -math.sin(down)]
+        up = [math.cos(yaw) * math.sin(down), math.sin(yaw) * math.sin(down), math.cos(down)]
+        target = [eye[i] + forward[i] for i in range(3)]
+        view = pybullet.computeViewMatrix(eye, target, up, physicsClientId=self._client)
         _, _, rgba, zbuffer, segmentation = pybullet.getCameraImage(
             camera.width, camera.height, view, self._projection,
             renderer=pybullet.ER_TINY_RENDERER, shadow=0,
@@ -145,6 +148,7 @@ class SimWorld:
         z = np.reshape(np.asarray(zbuffer, dtype=np.float64), shape)
         near, far = camera.near_m, camera.far_m
         depth = far * near / (far - (far - near) * z)
+        depth[depth >= far * 0.9999] = np.inf  # cleared z-buffer: nothing within the far plane
         if camera.depth_noise:
             depth = kinect_noise(depth, self._rng)
         depth_mm = depth_to_millimetres(depth, near, far)

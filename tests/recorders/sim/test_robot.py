@@ -1,0 +1,45 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from objnav.messages.convert import Velocity
+from recorders.sim.geometry import Rect
+from recorders.sim.robot import PlanarPose, Robot, RobotConfig
+
+WALL = Rect(3.0, 0.0, 0.1, 10.0)  # inner face at x = 2.95
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.1, 1.0, 30.0])
+def test_full_speed_into_a_wall_stops_at_contact(dt: float) -> None:
+    robot = Robot(RobotConfig(), PlanarPose(0.0, 0.0, 0.0), [WALL], np.random.default_rng(0))
+    for _ in range(int(40 / dt) + 1):
+        robot.step(Velocity(10.0, 0.0), dt)  # asks for far more than the limit
+    assert robot.pose.x < 2.95 - 0.18 + 1e-9  # never inside the wall, nor through it
+    assert robot.pose.x > 2.95 - 0.18 - 0.011  # and stopped at contact
+    assert robot.bumped
+
+
+def test_limits_are_enforced() -> None:
+    robot = Robot(RobotConfig(), PlanarPose(0.0, 0.0, 0.0), [], np.random.default_rng(0))
+    robot.step(Velocity(1.0, 5.0), 1.0)
+    assert robot.distance_travelled == pytest.approx(0.26)
+    assert robot.velocity.angular == pytest.approx(1.82)
+
+
+def test_odometry_drifts_reproducibly() -> None:
+    def drive(seed: int) -> tuple[PlanarPose, PlanarPose]:
+        robot = Robot(RobotConfig(), PlanarPose(1.0, 1.0, 0.5), [], np.random.default_rng(seed))
+        for step in range(300):
+            robot.step(Velocity(0.2, 0.3 if step % 50 < 25 else -0.3), 0.1)
+        return robot.pose, robot.odom
+
+    truth, odom = drive(4)
+    assert drive(4) == (truth, odom)
+    assert drive(5)[1] != odom
+    travelled = math.hypot(truth.x - 1.0, truth.y - 1.0)
+    # odometry starts at the origin of its own frame; compare displacements
+    assert math.hypot(odom.x, odom.y) == pytest.approx(travelled, rel=0.1)
+    assert math.hypot(odom.x, odom.y) != pytest.approx(travelled, rel=1e-6)
