@@ -28,6 +28,17 @@ def register(commands: Any) -> None:
     log.add_argument("--seed", type=int, default=0)
     log.set_defaults(run=run_log)
 
+    sim = suites.add_parser(
+        "sim", help="simulator: real-time factor and the share of each stage",
+        description="Runs a random-search episode in the apartment with recording, at 320x240 "
+                    "and 640x480, and prints the real-time factor with the share of rendering, "
+                    "the brain (oracle detection and policy), recording and robot motion.")
+    sim.add_argument("--sim-seconds", type=positive_float, default=60.0, metavar="S")
+    sim.add_argument("--camera-rate", type=positive_float, default=5.0, metavar="HZ")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--dir", type=Path, default=None, metavar="DIR")
+    sim.set_defaults(run=run_sim)
+
 
 def run_log(args: argparse.Namespace) -> int:
     from replay.bench import LogBenchConfig, run_log_bench
@@ -36,3 +47,13 @@ def run_log(args: argparse.Namespace) -> int:
                                           seeks=args.seeks, directory=args.dir, seed=args.seed))
     print(result.report())
     return 0 if result.targets_met else 1
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    from recorders.sim.bench import SimBenchConfig, run_sim_bench
+
+    result = run_sim_bench(SimBenchConfig(sim_seconds=args.sim_seconds,
+                                          camera_rate_hz=args.camera_rate, seed=args.seed,
+                                          directory=args.dir))
+    print(result.report())
+    return 0 if result.target_met else 1

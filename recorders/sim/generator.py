@@ -180,7 +180,7 @@ def _furnish(builder: _RoomBuilder) -> None:
         builder.on(table, "bowl", 0.0, 0.0, 0.2, 0.2, 0.08, (0.95, 0.8, 0.3), Shape.CYLINDER,
                    chance=0.6)
         if table is not None:
-            builder.beside(table, "chair", (0.45, 0.45, 0.9), (0.4, 0.25, 0.15), 0.05)
+            builder.beside(table, "chair", (0.45, 0.45, 0.5), (0.4, 0.25, 0.15), 0.05)
         builder.on_floor_corner("potted plant", (0.35, 0.35, 0.7), (0.2, 0.6, 0.2))
     elif kind is RoomType.OFFICE:
         desk = builder.against_wall("desk", float(rng.uniform(1.3, 1.7)), 0.7, 0.75, wood)
@@ -192,7 +192,7 @@ def _furnish(builder: _RoomBuilder) -> None:
                    chance=0.5)
         builder.on(desk, "book", -0.42, 0.1, 0.16, 0.22, 0.05, (0.7, 0.15, 0.15), chance=0.5)
         if desk is not None:
-            builder.beside(desk, "chair", (0.5, 0.5, 0.95), (0.15, 0.15, 0.18), 0.05)
+            builder.beside(desk, "chair", (0.5, 0.5, 0.55), (0.15, 0.15, 0.18), 0.05)
         shelf = builder.against_wall("shelf", 1.2, 0.35, 1.2, (0.45, 0.3, 0.18))
         builder.on(shelf, "book", -0.35, 0.0, 0.18, 0.22, 0.26, (0.15, 0.3, 0.7))
         builder.on(shelf, "book", -0.15, 0.0, 0.16, 0.22, 0.24, (0.7, 0.6, 0.15))
@@ -231,7 +231,7 @@ def _furnish(builder: _RoomBuilder) -> None:
                    Shape.CYLINDER)
         builder.on(table, "bottle", -0.3, 0.1, 0.08, 0.08, 0.3, (0.4, 0.1, 0.1), Shape.CYLINDER)
         if table is not None:
-            builder.beside(table, "chair", (0.45, 0.45, 0.9), (0.4, 0.25, 0.15), 0.05)
+            builder.beside(table, "chair", (0.45, 0.45, 0.5), (0.4, 0.25, 0.15), 0.05)
         cabinet = builder.against_wall("cabinet", 1.2, 0.45, 0.9, (0.5, 0.35, 0.22))
         builder.on(cabinet, "vase", 0.2, 0.0, 0.14, 0.14, 0.3, (0.3, 0.5, 0.7), Shape.CYLINDER)
         builder.on_floor_corner("potted plant", (0.35, 0.35, 0.8), (0.2, 0.6, 0.2))

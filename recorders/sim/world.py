@@ -17,10 +17,15 @@ with quiet_stdout():  # PyBullet prints its build time from C on import
 
 from objnav.messages.convert import depth_to_millimetres
 from recorders.sim.camera import CameraConfig, kinect_noise
+from recorders.sim.geometry import Rect, rects_overlap
 from recorders.sim.scene import Scene, Shape
 from recorders.sim.textures import texture_file
 
 WALL_PIECE_M = 1.5
+# Where bodies are parked while they cannot be seen (far beyond the far plane: next to free).
+PARKED = (1.0e4, 1.0e4, -1.0e4)
+# Closer than this to a door, the camera may see two rooms at once: nothing is culled.
+DOOR_NEAR_M = 0.6
 
 
 @dataclass(frozen=True)
@@ -42,8 +47,10 @@ class Instance:
 class SimWorld:
     """One PyBullet client holding the scene; renders frames from camera poses."""
 
-    def __init__(self, scene: Scene, camera: CameraConfig, rng: np.random.Generator) -> None:
+    def __init__(self, scene: Scene, camera: CameraConfig, rng: np.random.Generator,
+                 cull: bool = True) -> None:
         self.scene = scene
+        self.cull = cull
         self.camera = camera
         self._rng = rng
         with quiet_stdout():
@@ -51,6 +58,10 @@ class SimWorld:
         self._textures: dict[str, int] = {}
         self.instances: list[Instance] = []
         self._body_instance: dict[int, int] = {}
+        # Per body: footprint, home position and orientation; and the bodies parked now.
+        self._footprints: dict[int, Rect] = {}
+        self._homes: dict[int, tuple[list[float], list[float]]] = {}
+        self._parked: set[int] = set()
         self._build()
         self._lut = np.zeros(max(self._body_instance, default=0) + 2, dtype=np.uint16)
         for body, instance in self._body_instance.items():
@@ -81,10 +92,12 @@ class SimWorld:
         else:
             visual = pybullet.createVisualShape(pybullet.GEOM_SPHERE, radius=min(size) / 2,
                                                 rgbaColor=rgba, physicsClientId=self._client)
+        orientation = list(pybullet.getQuaternionFromEuler([0, 0, yaw]))
         body = int(pybullet.createMultiBody(
             baseMass=0, baseVisualShapeIndex=visual, basePosition=list(position),
-            baseOrientation=pybullet.getQuaternionFromEuler([0, 0, yaw]),
-            physicsClientId=self._client))
+            baseOrientation=orientation, physicsClientId=self._client))
+        self._footprints[body] = Rect(position[0], position[1], size[0], size[1], yaw)
+        self._homes[body] = (list(position), orientation)
         if texture is not None:
             pybullet.changeVisualShape(body, -1, textureUniqueId=self._texture(texture),
                                        rgbaColor=[1, 1, 1, 1], physicsClientId=self._client)
@@ -96,11 +109,22 @@ class SimWorld:
         self._body_instance[body] = instance_id
 
     def _build(self) -> None:
+        # TinyRenderer draws bodies in creation order and skips shading hidden fragments, so
+        # the things most often in front go first: objects, furniture, walls, and floors last.
         scene = self.scene
-        for room in scene.rooms:
-            (x0, y0), (x1, y1) = room.min, room.max
-            self._body(Shape.BOX, (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01),
-                       0.0, (1, 1, 1), room.floor)
+        detectable: dict[str, int] = {}
+        for obj in scene.objects:
+            base = scene.object_base_height(obj)
+            detectable[obj.name] = self._body(
+                obj.shape, obj.size, (obj.center[0], obj.center[1], base + obj.size[2] / 2),
+                obj.yaw, obj.color, None)
+        for furniture in scene.furniture:
+            detectable[furniture.name] = self._body(
+                Shape.BOX, furniture.size,
+                (furniture.center[0], furniture.center[1], furniture.size[2] / 2), furniture.yaw,
+                furniture.color, furniture.texture)
+        for name, coco_class in scene.detectables():  # instance ids in scene-file order
+            self._detectable(detectable[name], name, coco_class)
         for wall in scene.walls():
             # Pieces of at most WALL_PIECE_M, so that the texture keeps its detail on long walls.
             r = wall.rect
@@ -113,25 +137,72 @@ class SimWorld:
                 cx, cy = (r.cx + offset, r.cy) if along_x else (r.cx, r.cy + offset)
                 size = (piece, r.sy, wall.height) if along_x else (r.sx, piece, wall.height)
                 self._body(Shape.BOX, size, (cx, cy, wall.height / 2), 0.0, (1, 1, 1), "plaster")
-        for furniture in scene.furniture:
-            sz = furniture.size[2]
-            body = self._body(Shape.BOX, furniture.size,
-                              (furniture.center[0], furniture.center[1], sz / 2), furniture.yaw,
-                              furniture.color, furniture.texture)
-            if furniture.coco_class is not None:
-                self._detectable(body, furniture.name, furniture.coco_class)
-        for obj in scene.objects:
-            base = scene.object_base_height(obj)
-            body = self._body(obj.shape, obj.size,
-                              (obj.center[0], obj.center[1], base + obj.size[2] / 2), obj.yaw,
-                              obj.color, None)
-            self._detectable(body, obj.name, obj.coco_class)
+        for room in scene.rooms:
+            (x0, y0), (x1, y1) = room.min, room.max
+            self._body(Shape.BOX, (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01),
+                       0.0, (1, 1, 1), room.floor)
 
     # --- rendering ----------------------------------------------------------------------------
+
+    def _visible_bodies(self, x: float, y: float) -> set[int] | None:
+        """Bodies that can be in view from (x, y), or None for all of them.
+
+        Rooms are closed but for their doors, so from inside a room only what lies in it, or
+        within the angle of one of its doors, can be seen. The test is conservative: it keeps
+        everything that might be visible, so culling never changes a rendered pixel (a test
+        compares culled and full renders).
+        """
+        scene = self.scene
+        room = next((r for r in scene.rooms if r.contains(x, y, scene.wall_thickness + 0.05)),
+                    None)
+        if room is None:
+            return None
+        doors = [d for d in scene.doors
+                 if room.rect.distance_to_point(*d.center) <= scene.wall_thickness]
+        if any(math.hypot(d.center[0] - x, d.center[1] - y) < DOOR_NEAR_M for d in doors):
+            return None
+        around = Rect(room.rect.cx, room.rect.cy, room.rect.sx + 2 * scene.wall_thickness,
+                      room.rect.sy + 2 * scene.wall_thickness)
+        windows = []
+        for door in doors:
+            along_x = any(abs(door.center[1] - v) < 1e-6 for v in (room.min[1], room.max[1]))
+            half = door.width / 2
+            ends = ([(door.center[0] - half, door.center[1]), (door.center[0] + half, door.center[1])]
+                    if along_x else
+                    [(door.center[0], door.center[1] - half), (door.center[0], door.center[1] + half)])
+            centre = math.atan2(door.center[1] - y, door.center[0] - x)
+            angles = [_wrap(math.atan2(py - y, px - x) - centre) for px, py in ends]
+            windows.append((centre, min(angles), max(angles)))
+        visible = set()
+        for body, footprint in self._footprints.items():
+            if rects_overlap(footprint, around):
+                visible.add(body)
+                continue
+            corners = footprint.corners()
+            for centre, lo, hi in windows:
+                angles = [_wrap(math.atan2(py - y, px - x) - centre) for px, py in corners]
+                if min(angles) <= hi and max(angles) >= lo:
+                    visible.add(body)
+                    break
+        return visible
+
+    def _cull(self, x: float, y: float) -> None:
+        visible = self._visible_bodies(x, y)
+        wanted_parked = set() if visible is None else set(self._footprints) - visible
+        for body in sorted(wanted_parked - self._parked):
+            pybullet.resetBasePositionAndOrientation(body, PARKED, [0, 0, 0, 1],
+                                                     physicsClientId=self._client)
+        for body in sorted(self._parked - wanted_parked):
+            position, orientation = self._homes[body]
+            pybullet.resetBasePositionAndOrientation(body, position, orientation,
+                                                     physicsClientId=self._client)
+        self._parked = wanted_parked
 
     def render(self, x: float, y: float, yaw: float) -> Frame:
         """RGB, depth (16UC1 mm, 0 outside the valid range) and instance ids seen from a pose."""
         camera = self.camera
+        if self.cull:
+            self._cull(x, y)
         eye = [x, y, camera.height_m]
         down = camera.pitch_rad
         forward = [math.cos(yaw) * math.cos(down), math.sin(yaw) * math.cos(down), -math.sin(down)]
@@ -170,6 +241,10 @@ class SimWorld:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def instance_table(instances: list[Instance]) -> dict[int, str]:

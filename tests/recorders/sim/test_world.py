@@ -84,3 +84,23 @@ def test_instance_masks_agree_with_detections(tmp_path: Path) -> None:
     cup = by_class["cup"]
     assert abs(cup.centre[0] - camera.intrinsics.cx) < 3
     assert cup.position is not None and cup.position[2] == pytest.approx(1.8 - 0.05, abs=0.05)
+
+
+def test_culling_never_changes_a_pixel() -> None:
+    from objnav.paths import datasets_dir
+    from recorders.sim.reachability import free_space
+
+    scene = load_scene(datasets_dir() / "scenes" / "apartment.toml")
+    camera = CameraConfig(width=160, height=120)
+    space = free_space(scene, 0.18)
+    rows, cols = np.nonzero(space.free)
+    rng = np.random.default_rng(5)
+    with SimWorld(scene, camera, np.random.default_rng(0), cull=True) as culled, \
+            SimWorld(scene, camera, np.random.default_rng(0), cull=False) as full:
+        for _ in range(40):
+            i = int(rng.integers(len(rows)))
+            x, y = space.centre(int(rows[i]), int(cols[i]))
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            a, b = culled.render(x, y, yaw), full.render(x, y, yaw)
+            assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_mm, b.depth_mm)
+            assert np.array_equal(a.instances, b.instances)

@@ -1,0 +1,83 @@
+"""`objnav bench sim`: real-time factor of simulation + oracle detection + recording, per stage."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from recorders.mcap import LogWriter
+from recorders.sim.camera import CameraConfig
+from recorders.sim.episode import EpisodeConfig, EpisodeResult, run_episode
+
+TARGET_RTF = 10.0
+
+
+@dataclass(frozen=True)
+class SimBenchConfig:
+    sim_seconds: float = 60.0
+    camera_rate_hz: float = 5.0
+    seed: int = 0
+    resolutions: tuple[tuple[int, int], ...] = ((320, 240), (640, 480))
+    directory: Path | None = None
+
+
+@dataclass
+class SimBenchRow:
+    width: int
+    height: int
+    result: EpisodeResult
+    log_bytes: int
+
+
+@dataclass
+class SimBenchResult:
+    config: SimBenchConfig
+    rows: list[SimBenchRow] = field(default_factory=list)
+
+    @property
+    def default_rtf(self) -> float:
+        return self.rows[0].result.real_time_factor
+
+    @property
+    def target_met(self) -> bool:
+        return self.default_rtf >= TARGET_RTF
+
+    def report(self) -> str:
+        c = self.config
+        lines = [
+            f"objnav bench sim: apartment, random search, {c.sim_seconds:.0f} sim s, camera "
+            f"{c.camera_rate_hz:g} Hz, control 10 Hz, one process (one core)",
+            "",
+            "| resolution | real-time factor | wall s | render | brain (detect + policy) | record "
+            "| robot | other | log MB/sim s |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for row in self.rows:
+            r = row.result
+            stages = r.stage_s
+            other = max(0.0, r.wall_s - sum(stages.values()))
+            share = {k: v / r.wall_s for k, v in stages.items()}
+            lines.append(
+                f"| {row.width}x{row.height} | {r.real_time_factor:.1f}x | {r.wall_s:.1f} | "
+                f"{share['render']:.0%} | {share['brain']:.0%} | {share['record']:.0%} | "
+                f"{share['physics']:.0%} | {other / r.wall_s:.0%} | "
+                f"{row.log_bytes / 1e6 / r.time_s:.2f} |")
+        verdict = "ok" if self.target_met else "MISSED"
+        lines += ["", f"target: >= {TARGET_RTF:.0f}x real time at "
+                      f"{self.rows[0].width}x{self.rows[0].height}: {self.default_rtf:.1f}x {verdict}"]
+        return "\n".join(lines)
+
+
+def run_sim_bench(config: SimBenchConfig) -> SimBenchResult:
+    result = SimBenchResult(config)
+    with tempfile.TemporaryDirectory(prefix="objnav-bench-sim-", dir=config.directory) as tmp:
+        for width, height in config.resolutions:
+            episode = EpisodeConfig(seed=config.seed, max_time_s=config.sim_seconds,
+                                    camera_rate_hz=config.camera_rate_hz,
+                                    camera=replace(CameraConfig(), width=width, height=height))
+            path = Path(tmp) / f"{width}x{height}.mcap"
+            with LogWriter(path) as writer:
+                outcome = run_episode(episode, writer)
+            result.rows.append(SimBenchRow(width, height, outcome, path.stat().st_size))
+    return result
