@@ -275,7 +275,7 @@ def run_log_bench(config: LogBenchConfig) -> LogBenchResult:
     result = LogBenchResult(stream_bytes_per_s=tick_bytes * RATE_HZ, seconds=config.seconds)
     with tempfile.TemporaryDirectory(prefix="objnav-bench-", dir=config.directory) as tmp:
         folder = Path(tmp)
-        steps = tqdm(total=len(Compression) + 2, desc="bench log", unit="step", leave=False)
+        steps = tqdm(total=len(Compression) + 2, desc="bench log", unit="step", leave=False, disable=None)
         raw_s, _ = _timed(lambda: _write_raw(folder / "raw.bin", ticks, n_ticks))
         for compression in Compression:
             bare_path, ours_path = folder / "bare.mcap", folder / f"ours-{compression}.mcap"
@@ -309,7 +309,7 @@ def _measure_read(result: LogBenchResult, path: Path, payload: int) -> None:
 def _measure_seek(result: LogBenchResult, config: LogBenchConfig, path: Path,
                   ticks: list[list[StreamItem]]) -> None:
     target = config.seek_log_mb * 1024 * 1024
-    progress = tqdm(total=config.seek_log_mb, desc="seek log", unit="MB", leave=False)
+    progress = tqdm(total=config.seek_log_mb, desc="seek log", unit="MB", leave=False, disable=None)
     with LogWriter(path, overwrite=True) as writer:
         k = 0
         written = 0

@@ -71,7 +71,7 @@ def record_episode(config: Any, output: Path, force: bool, png: Path | None) -> 
     scene = load_scene(resolve_scene(config.scene))  # fail on a bad scene before creating LOG
     started = time.perf_counter()
     bar = tqdm(total=config.max_time_s, unit="sim s", desc=f"{config.target} seed {config.seed}",
-               leave=False, bar_format="{desc}: {n:.1f}/{total:.0f} sim s {bar} {postfix}")
+               leave=False, disable=None, bar_format="{desc}: {n:.1f}/{total:.0f} sim s {bar} {postfix}")
     last = [0.0]
 
     def progress(sim_s: float) -> None:
