@@ -33,6 +33,15 @@ class OracleDetector:
         self._classes = dict(sorted(instance_classes.items()))
         self.config = config or OracleConfig()
         self._rng = np.random.default_rng(seed)
+        self._coordinates: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def _pixel_coordinates(self, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        cached = self._coordinates.get(shape)
+        if cached is None:
+            rows, cols = np.indices(shape)
+            cached = (rows.reshape(-1).astype(np.float64), cols.reshape(-1).astype(np.float64))
+            self._coordinates[shape] = cached
+        return cached
 
     @property
     def kind(self) -> DetectorKind:
@@ -47,22 +56,30 @@ class OracleDetector:
             raise PerceptionError("the oracle detector needs /camera/instances (simulation only)")
         config = self.config
         instances = frame.instances
-        counts = np.bincount(instances.reshape(-1))
+        flat = instances.reshape(-1)
+        foreground = np.flatnonzero(flat)  # statistics over object pixels only
+        labels = flat[foreground].astype(np.intp)
+        counts = np.bincount(labels)
         present = [int(i) for i in np.nonzero(counts >= config.min_pixels)[0]
                    if i != 0 and int(i) in self._classes]
         if not present:
             return []
-        with_depth = np.where(frame.depth_mm > 0, instances, 0)
-        depth_counts = np.bincount(with_depth.reshape(-1), minlength=len(counts))
-        medians = ndimage.median(frame.depth_mm, with_depth, present)
-        centres = ndimage.center_of_mass(np.ones(instances.shape), instances, present)
+        size = len(counts)
+        depth = frame.depth_mm.reshape(-1)[foreground].astype(np.float64)
+        depth_counts = np.bincount(labels, weights=depth > 0, minlength=size)
+        depth_sums = np.bincount(labels, weights=depth, minlength=size)
+        rows, cols = self._pixel_coordinates(instances.shape)
+        row_sums = np.bincount(labels, weights=rows[foreground], minlength=size)
+        col_sums = np.bincount(labels, weights=cols[foreground], minlength=size)
         boxes = ndimage.find_objects(instances)
+        medians = [depth_sums[i] / depth_counts[i] if depth_counts[i] else 0.0 for i in present]
+        centres = [(row_sums[i] / counts[i], col_sums[i] / counts[i]) for i in present]
         k = frame.intrinsics
         detections = []
         for instance_id, median, (v, u) in zip(present, medians, centres, strict=True):
             if depth_counts[instance_id] == 0:
                 continue
-            z = float(median) / 1000.0
+            z = float(median) / 1000.0  # mean depth of the visible pixels that have one
             if z > config.max_range_m:
                 continue
             if config.miss_rate and self._rng.random() < config.miss_rate:

@@ -234,6 +234,7 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
     steps = round(config.max_time_s * config.control_rate_hz)
     trajectory: list[tuple[float, float, float]] = []
     frame: Frame | None = None
+    target_visible = False
     seen = False
     decisions = frames = 0
     outcome, t_s = Outcome.TIMEOUT, 0.0
@@ -245,6 +246,7 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
         inputs: list[tuple[str, Any]] = []
         if step % camera_every == 0:
             frame = stages.timed("render", partial(world.render, pose.x, pose.y, pose.yaw))
+            target_visible = target_in_view(frame, target_ids, config.oracle.min_pixels)
             frames += 1
             inputs += [
                 (Topic.CAMERA_INFO, c.camera_info_to_msg(intrinsics, t_ns, "camera")),
@@ -272,8 +274,7 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
         if any(d.class_name == config.target for d in brain.detections):
             seen = True
         near = min(r.distance_to_point(pose.x, pose.y) for r in targets) <= config.success_radius_m
-        if near and frame is not None and target_in_view(frame, target_ids,
-                                                         config.oracle.min_pixels):
+        if near and target_visible:
             outcome = Outcome.SUCCESS
             break
         if step == steps:

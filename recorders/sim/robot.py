@@ -57,8 +57,8 @@ class Robot:
         self.distance_travelled = 0.0
         self.bumped = False
 
-    def free(self, x: float, y: float) -> bool:
-        return clearance(self.obstacles, x, y) >= self.config.radius_m
+    def free(self, x: float, y: float, obstacles: list[Rect] | None = None) -> bool:
+        return clearance(self.obstacles if obstacles is None else obstacles, x, y) >= self.config.radius_m
 
     def clamp(self, command: Velocity) -> Velocity:
         c = self.config
@@ -72,6 +72,10 @@ class Robot:
         rotation = wanted.angular * dt
         steps = max(1, math.ceil(abs(distance) / MAX_STEP_M), math.ceil(abs(rotation) / MAX_TURN_STEP_RAD))
         ds, dtheta = distance / steps, rotation / steps
+        # Only obstacles within reach of this step can be touched during it.
+        reach = self.config.radius_m + abs(distance) + MAX_STEP_M
+        nearby = [r for r in self.obstacles
+                  if r.distance_to_point(self.pose.x, self.pose.y) <= reach]
         moved = 0.0
         turned = 0.0
         self.bumped = False
@@ -79,7 +83,7 @@ class Robot:
             heading = self.pose.yaw + dtheta / 2
             nx = self.pose.x + ds * math.cos(heading)
             ny = self.pose.y + ds * math.sin(heading)
-            if ds != 0.0 and not self.free(nx, ny):
+            if ds != 0.0 and not self.free(nx, ny, nearby):
                 self.bumped = True
                 ds = 0.0  # blocked: keep turning in place, do not advance
                 nx, ny = self.pose.x, self.pose.y

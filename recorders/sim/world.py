@@ -22,6 +22,8 @@ from recorders.sim.scene import Scene, Shape
 from recorders.sim.textures import texture_file
 
 WALL_PIECE_M = 1.5
+DoorEnds = tuple[tuple[float, float], list[tuple[float, float]]]  # centre, the two jambs
+FLOOR_TILE_M = 1.25
 # Where bodies are parked while they cannot be seen (far beyond the far plane: next to free).
 PARKED = (1.0e4, 1.0e4, -1.0e4)
 # Closer than this to a door, the camera may see two rooms at once: nothing is culled.
@@ -63,6 +65,7 @@ class SimWorld:
         self._homes: dict[int, tuple[list[float], list[float]]] = {}
         self._parked: set[int] = set()
         self._build()
+        self._prepare_culling()
         self._lut = np.zeros(max(self._body_instance, default=0) + 2, dtype=np.uint16)
         for body, instance in self._body_instance.items():
             self._lut[body + 1] = instance
@@ -138,9 +141,16 @@ class SimWorld:
                 size = (piece, r.sy, wall.height) if along_x else (r.sx, piece, wall.height)
                 self._body(Shape.BOX, size, (cx, cy, wall.height / 2), 0.0, (1, 1, 1), "plaster")
         for room in scene.rooms:
+            # Tiles rather than one slab: TinyRenderer scans each triangle's bounding box, and
+            # small tiles keep those boxes tight (and the texture at a sensible scale).
             (x0, y0), (x1, y1) = room.min, room.max
-            self._body(Shape.BOX, (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01),
-                       0.0, (1, 1, 1), room.floor)
+            nx, ny = math.ceil((x1 - x0) / FLOOR_TILE_M), math.ceil((y1 - y0) / FLOOR_TILE_M)
+            sx, sy = (x1 - x0) / nx, (y1 - y0) / ny
+            for i in range(nx):
+                for j in range(ny):
+                    self._body(Shape.BOX, (sx, sy, 0.02),
+                               (x0 + (i + 0.5) * sx, y0 + (j + 0.5) * sy, -0.01), 0.0, (1, 1, 1),
+                               room.floor)
 
     # --- rendering ----------------------------------------------------------------------------
 
@@ -153,38 +163,51 @@ class SimWorld:
         compares culled and full renders).
         """
         scene = self.scene
-        room = next((r for r in scene.rooms if r.contains(x, y, scene.wall_thickness + 0.05)),
-                    None)
-        if room is None:
+        index = next((i for i, r in enumerate(scene.rooms)
+                      if r.contains(x, y, scene.wall_thickness + 0.05)), None)
+        if index is None:
             return None
-        doors = [d for d in scene.doors
-                 if room.rect.distance_to_point(*d.center) <= scene.wall_thickness]
-        if any(math.hypot(d.center[0] - x, d.center[1] - y) < DOOR_NEAR_M for d in doors):
+        inside, doors = self._room_sets[index]
+        if any(math.hypot(cx - x, cy - y) < DOOR_NEAR_M for (cx, cy), _ in doors):
             return None
-        around = Rect(room.rect.cx, room.rect.cy, room.rect.sx + 2 * scene.wall_thickness,
-                      room.rect.sy + 2 * scene.wall_thickness)
-        windows = []
-        for door in doors:
-            along_x = any(abs(door.center[1] - v) < 1e-6 for v in (room.min[1], room.max[1]))
-            half = door.width / 2
-            ends = ([(door.center[0] - half, door.center[1]), (door.center[0] + half, door.center[1])]
-                    if along_x else
-                    [(door.center[0], door.center[1] - half), (door.center[0], door.center[1] + half)])
-            centre = math.atan2(door.center[1] - y, door.center[0] - x)
-            angles = [_wrap(math.atan2(py - y, px - x) - centre) for px, py in ends]
-            windows.append((centre, min(angles), max(angles)))
-        visible = set()
-        for body, footprint in self._footprints.items():
-            if rects_overlap(footprint, around):
-                visible.add(body)
-                continue
-            corners = footprint.corners()
-            for centre, lo, hi in windows:
-                angles = [_wrap(math.atan2(py - y, px - x) - centre) for px, py in corners]
-                if min(angles) <= hi and max(angles) >= lo:
-                    visible.add(body)
-                    break
-        return visible
+        others = self._outside[index]
+        if not doors or not others.size:
+            return set(inside)
+        corners = self._corners[others]  # (bodies, 4, 2)
+        keep = np.zeros(len(others), dtype=bool)
+        body_angles = np.arctan2(corners[:, :, 1] - y, corners[:, :, 0] - x)
+        for (cx, cy), ends in doors:
+            centre = math.atan2(cy - y, cx - x)
+            door = [_wrap(math.atan2(py - y, px - x) - centre) for px, py in ends]
+            relative = (body_angles - centre + math.pi) % (2 * math.pi) - math.pi
+            keep |= (relative.min(axis=1) <= max(door)) & (relative.max(axis=1) >= min(door))
+        return set(inside) | {int(b) for b in others[keep]}
+
+    def _prepare_culling(self) -> None:
+        """Per room: the bodies in or on it, its doors' ends, the bodies outside it."""
+        scene = self.scene
+        bodies = sorted(self._footprints)
+        self._corners = np.zeros((max(bodies, default=0) + 1, 4, 2))
+        for body in bodies:
+            self._corners[body] = self._footprints[body].corners()
+        self._room_sets: list[tuple[set[int], list[DoorEnds]]] = []
+        self._outside: list[npt.NDArray[np.intp]] = []
+        for room in scene.rooms:
+            around = Rect(room.rect.cx, room.rect.cy, room.rect.sx + 2 * scene.wall_thickness,
+                          room.rect.sy + 2 * scene.wall_thickness)
+            inside = {b for b in bodies if rects_overlap(self._footprints[b], around)}
+            doors = []
+            for door in scene.doors:
+                if room.rect.distance_to_point(*door.center) > scene.wall_thickness:
+                    continue
+                along_x = any(abs(door.center[1] - v) < 1e-6 for v in (room.min[1], room.max[1]))
+                half = door.width / 2
+                cx, cy = door.center
+                ends = ([(cx - half, cy), (cx + half, cy)] if along_x
+                        else [(cx, cy - half), (cx, cy + half)])
+                doors.append((door.center, ends))
+            self._room_sets.append((inside, doors))
+            self._outside.append(np.array([b for b in bodies if b not in inside], dtype=np.intp))
 
     def _cull(self, x: float, y: float) -> None:
         visible = self._visible_bodies(x, y)
