@@ -122,6 +122,18 @@ def register_scene(commands: Any) -> None:
     generate.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
     generate.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     generate.set_defaults(run=run_scene_generate)
+    render = tools.add_parser(
+        "render", help="what the robot's camera sees from a pose: RGB and depth PNGs",
+        description="Renders the scene from the robot's camera at X Y YAW (m, m, rad) and "
+                    "writes OUT (RGB) and, with --depth, a colour-mapped depth image.")
+    render.add_argument("scene", metavar="SCENE")
+    render.add_argument("--at", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"))
+    render.add_argument("-o", "--output", type=Path, required=True, metavar="OUT")
+    render.add_argument("--depth", type=Path, default=None, metavar="FILE")
+    render.add_argument("--width", type=positive_int, default=320)
+    render.add_argument("--height", type=positive_int, default=240)
+    render.add_argument("--force", action="store_true", help="overwrite existing files")
+    render.set_defaults(run=run_scene_render)
 
 
 def run_scene_check(args: argparse.Namespace) -> int:
@@ -149,4 +161,42 @@ def run_scene_generate(args: argparse.Namespace) -> int:
         stream.write(dump_scene(scene).encode())
     print(f"{args.output}: {len(scene.rooms)} rooms, {len(scene.furniture)} furniture, "
           f"{len(scene.objects)} objects")
+    return 0
+
+
+def run_scene_render(args: argparse.Namespace) -> int:
+    import cv2
+    import numpy as np
+
+    from recorders.sim.camera import CameraConfig
+    from recorders.sim.episode import resolve_scene
+    from recorders.sim.errors import SimError
+    from recorders.sim.scene import load_scene
+    from recorders.sim.world import SimWorld
+    from replay.atomic import atomic_output
+
+    scene = load_scene(resolve_scene(args.scene))
+    try:
+        camera = CameraConfig(width=args.width, height=args.height)
+    except ValueError as err:
+        raise SimError(str(err)) from None
+    x, y, yaw = args.at
+    if scene.room_at(x, y) is None:
+        raise SimError(f"{scene.source}: ({x}, {y}) is outside every room")
+    with SimWorld(scene, camera, np.random.default_rng(0)) as world:
+        frame = world.render(x, y, yaw)
+    outputs = [(args.output, cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))]
+    if args.depth is not None:
+        depth = frame.depth_mm.astype(np.float64)
+        scaled = (255 * np.clip(depth / 5000.0, 0, 1)).astype(np.uint8)
+        coloured = cv2.applyColorMap(scaled, cv2.COLORMAP_TURBO)
+        coloured[depth == 0] = 0  # no reading: black
+        outputs.append((args.depth, coloured))
+    for path, image in outputs:
+        ok, encoded = cv2.imencode(".png", image)
+        if not ok:
+            raise SimError(f"{path}: cannot encode PNG")
+        with atomic_output(path, overwrite=args.force) as stream:
+            stream.write(encoded.tobytes())
+    print(" ".join(str(path) for path, _ in outputs))
     return 0
