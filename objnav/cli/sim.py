@@ -64,11 +64,13 @@ def record_episode(config: Any, output: Path, force: bool, png: Path | None) -> 
     from tqdm import tqdm
 
     from recorders.mcap import LogWriter
-    from recorders.sim.episode import resolve_scene
+    from recorders.sim.episode import resolve_scene, target_footprints
     from recorders.sim.plot import plot_episode
     from recorders.sim.scene import load_scene
 
-    scene = load_scene(resolve_scene(config.scene))  # fail on a bad scene before creating LOG
+    # Fail on a bad scene or target before LOG is created.
+    scene = load_scene(resolve_scene(config.scene))
+    target_footprints(scene, config.target)
     started = time.perf_counter()
     bar = tqdm(total=config.max_time_s, unit="sim s", desc=f"{config.target} seed {config.seed}",
                leave=False, disable=None, bar_format="{desc}: {n:.1f}/{total:.0f} sim s {bar} {postfix}")
