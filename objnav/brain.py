@@ -32,6 +32,10 @@ class BrainConfig:
     # Points lower than this are floor, higher than this pass over the robot.
     obstacle_min_height_m: float = 0.04
     obstacle_max_height_m: float = 1.0
+    # Save-on-turn (the paper's values): a frame is saved for the corpus when the heading has
+    # turned by more than this much in total within the window.
+    save_turn_rad: float = math.radians(45.0)
+    save_window_s: float = 5.0
 
 
 def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
@@ -62,6 +66,7 @@ class Brain:
         self._detections: tuple[c.Detection, ...] = ()
         self._frame_stamp: int | None = None
         self._clearance = math.inf
+        self._headings: list[tuple[int, float]] = []
 
     def on_message(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
         if topic == Topic.CAMERA_INFO:
@@ -107,10 +112,28 @@ class Brain:
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
             intrinsics=self._intrinsics))
         outputs: list[Output] = []
+        saved = self._save_on_turn(odom)
+        if saved is not None:
+            outputs.append((Topic.CORPUS_FRAME, c.corpus_frame_to_msg(saved), log_time_ns))
         if action.decision is not None:
             outputs.append((Topic.DECISION, c.decision_to_msg(action.decision), log_time_ns))
         outputs.append((Topic.CMD_VEL, c.twist_to_msg(action.velocity), log_time_ns))
         return outputs
+
+    def _save_on_turn(self, odom: c.Odometry) -> c.CorpusFrame | None:
+        window_ns = int(self.config.save_window_s * 1e9)
+        self._headings.append((odom.stamp_ns, odom.pose.yaw))
+        self._headings = [(t, yaw) for t, yaw in self._headings if odom.stamp_ns - t <= window_ns]
+        turned = sum(abs(math.remainder(b - a, 2 * math.pi))
+                     for (_, a), (_, b) in zip(self._headings, self._headings[1:], strict=False))
+        if turned <= self.config.save_turn_rad or self._frame_stamp is None:
+            return None
+        self._headings = [self._headings[-1]]  # a new window starts after a save
+        return c.CorpusFrame(
+            stamp_ns=odom.stamp_ns, image_stamp_ns=self._frame_stamp,
+            reason=f"turned {math.degrees(turned):.0f} deg within {self.config.save_window_s:g} s",
+            heading_change=turned, window=self.config.save_window_s,
+            detections=self._detections)
 
     @property
     def detections(self) -> tuple[c.Detection, ...]:

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from objnav import __version__
-from objnav.cli import bench, demo, info, log, record, scene
+from objnav.cli import bench, demo, info, log, record, semantic, sim
 from objnav.errors import ObjnavError
 
 PROG = "objnav"
@@ -17,7 +17,8 @@ EXIT_ERROR = 1
 EXIT_USAGE = 2
 
 # Every command group, in the order `objnav --help` lists them.
-COMMANDS = (info, log, record, scene, bench, demo)
+COMMANDS = (info.register, log.register, record.register, sim.register_scene,
+            semantic.register_corpus, semantic.register_model, bench.register, demo.register)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -37,8 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="show debug messages")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     commands.required = True
-    for module in COMMANDS:
-        module.register(commands)
+    for register in COMMANDS:
+        register(commands)
     return parser
 
 

@@ -1,0 +1,376 @@
+"""`objnav corpus …` and `objnav model …`: corpora, skip-gram training, the association model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from objnav.cli.args import positive_float, positive_int
+
+
+def _add_sources(parser: argparse.ArgumentParser, *, logs: bool, corpus: bool) -> None:
+    group = parser.add_argument_group("where the images come from (one of)")
+    group.add_argument("--coco", type=Path, metavar="FILE", help="COCO instances JSON")
+    group.add_argument("--voc", type=Path, metavar="DIR", help="folder of Pascal VOC XML files")
+    group.add_argument("--yolo", type=Path, metavar="DIR", help="folder of YOLO txt labels")
+    group.add_argument("--names", type=Path, metavar="FILE", help="class names for --yolo")
+    if corpus:
+        group.add_argument("--corpus", type=Path, metavar="FILE", help="a corpus .parquet")
+    if logs:
+        group.add_argument("logs", nargs="*", type=Path, metavar="LOG",
+                           help="objnav logs: their saved-on-turn frames (/corpus/frame)")
+        group.add_argument("--redetect", action="store_true",
+                           help="re-detect saved frames from the logged instance masks")
+
+
+def _add_filters(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--min-count", type=positive_int, default=None, metavar="N",
+                        help="drop classes seen fewer than N times (default: 300 for 3000 "
+                             "images or more, as the paper; 1%% of the images, at least 2, below)")
+    parser.add_argument("--place", default=None, metavar="TYPE",
+                        help="keep one place type (kitchen, office, ...)")
+
+
+def _images(args: argparse.Namespace) -> Any:
+    from objnav.semantic.errors import SemanticError
+    from objnav.semantic.importers import ImportReport, load_coco, load_voc, load_yolo
+
+    chosen = [name for name in ("coco", "voc", "yolo") if getattr(args, name, None) is not None]
+    logs = list(getattr(args, "logs", []) or [])
+    corpus = getattr(args, "corpus", None)
+    count = len(chosen) + (1 if logs else 0) + (1 if corpus else 0)
+    if count != 1:
+        raise SemanticError("give exactly one source: --coco, --voc, --yolo (with --names)"
+                            + (", --corpus" if hasattr(args, "corpus") else "")
+                            + (" or logs" if hasattr(args, "logs") else ""))
+    report = ImportReport()
+    if args.coco is not None:
+        images = load_coco(args.coco, report)
+    elif args.voc is not None:
+        images = load_voc(args.voc, report)
+    elif args.yolo is not None:
+        if args.names is None:
+            raise SemanticError(f"{args.yolo}: --yolo needs --names FILE (one class per line)")
+        images = load_yolo(args.yolo, args.names, report)
+    elif logs:
+        from replay.corpus_frames import saved_images
+
+        images = saved_images(logs, redetect=args.redetect)
+        report.images = len(images)
+        report.objects = sum(len(i.objects) for i in images)
+    else:
+        return None, report
+    return images, report
+
+
+def default_min_count(images: int) -> int:
+    """The paper keeps classes seen more than 300 times in its large image sets; a fixed 300
+    would empty a 100-photo collection, so small sets scale it down."""
+    return 300 if images >= 3000 else max(2, images // 100)
+
+
+def _corpus(args: argparse.Namespace) -> Any:
+    from objnav.semantic.corpus import Corpus
+
+    images, report = _images(args)
+    if images is None:
+        corpus = Corpus.read_parquet(args.corpus)
+        min_count = args.min_count or 1
+    else:
+        corpus = Corpus.from_images(images)
+        min_count = args.min_count or default_min_count(report.images)
+    filtered = corpus.filtered(min_count=min_count, place_type=args.place)
+    return filtered, report, min_count
+
+
+def register_corpus(commands: Any) -> None:
+    parser = commands.add_parser("corpus", help="build sentence corpora from images or logs")
+    tools = parser.add_subparsers(dest="corpus_command", metavar="TOOL", parser_class=type(parser))
+    tools.required = True
+    build = tools.add_parser(
+        "build", help="the paper's sentences from annotations or logs, as Parquet",
+        description="For each object of each image, all objects of the image ranked by "
+                    "box-centre distance, itself first (the paper's Table 1); one row per "
+                    "sentence with its provenance (source, image id, log time, place type).")
+    _add_sources(build, logs=True, corpus=False)
+    _add_filters(build)
+    build.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    build.add_argument("--force", action="store_true")
+    build.set_defaults(run=run_corpus_build)
+    sim = tools.add_parser(
+        "sim", help="a corpus of random views in generated apartments (oracle detections)")
+    sim.add_argument("--scenes", type=positive_int, default=20, metavar="N",
+                     help="generated scenes with seeds 1000 .. 1000+N-1 (default 20)")
+    sim.add_argument("--first-scene", type=int, default=1000, metavar="SEED")
+    sim.add_argument("--views", type=positive_int, default=60, metavar="N",
+                     help="random views per scene (default 60)")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    sim.add_argument("--force", action="store_true")
+    sim.set_defaults(run=run_corpus_sim)
+
+
+def run_corpus_build(args: argparse.Namespace) -> int:
+    corpus, report, min_count = _corpus(args)
+    corpus.write_parquet(args.output, overwrite=args.force)
+    print(f"{args.output}: {len(corpus)} sentences, {len(corpus.classes())} classes "
+          f"(min count {min_count}); read {report.line()}")
+    return 0
+
+
+def run_corpus_sim(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from objnav.semantic.corpus import Corpus
+    from recorders.sim.corpus import render_views
+
+    seeds = range(args.first_scene, args.first_scene + args.scenes)
+    with tqdm(total=args.scenes * args.views, unit="view", leave=False, disable=None) as bar:
+        images = render_views(seeds, args.views, args.seed, progress=bar.update)
+    corpus = Corpus.from_images(images)
+    corpus.write_parquet(args.output, overwrite=args.force)
+    print(f"{args.output}: {len(corpus)} sentences from {len(images)} views of "
+          f"{args.scenes} generated scenes, {len(corpus.classes())} classes")
+    return 0
+
+
+def _add_training(parser: argparse.ArgumentParser) -> None:
+    from objnav.semantic.training import Trainer, TrainingParams
+
+    defaults = TrainingParams()
+    group = parser.add_argument_group("training")
+    group.add_argument("--trainer", type=Trainer, choices=list(Trainer), default=Trainer.GENSIM)
+    group.add_argument("--vector-size", type=positive_int, default=defaults.vector_size)
+    group.add_argument("--window", type=positive_int, default=defaults.skip_window,
+                       help="skip_window: words taken on each side of a centre word")
+    group.add_argument("--num-skips", type=positive_int, default=defaults.num_skips,
+                       help="pairs drawn per centre word (torch trainer)")
+    group.add_argument("--negative", type=positive_int, default=defaults.negative)
+    group.add_argument("--epochs", type=positive_int, default=defaults.epochs)
+    group.add_argument("--sample", type=float, default=defaults.sample,
+                       help="gensim's down-sampling of frequent words (default 0: off)")
+    group.add_argument("--learning-rate", type=positive_float, default=defaults.learning_rate)
+    group.add_argument("--seed", type=int, default=defaults.seed)
+
+
+def _params(args: argparse.Namespace) -> Any:
+    from objnav.semantic.training import TrainingParams
+
+    return TrainingParams(trainer=args.trainer, vector_size=args.vector_size,
+                          skip_window=args.window, num_skips=args.num_skips,
+                          negative=args.negative, epochs=args.epochs, sample=args.sample,
+                          learning_rate=args.learning_rate, seed=args.seed)
+
+
+def register_model(commands: Any) -> None:
+    parser = commands.add_parser("model", help="train, update, show, evaluate and compare "
+                                               "semantic association models")
+    tools = parser.add_subparsers(dest="model_command", metavar="TOOL", parser_class=type(parser))
+    tools.required = True
+
+    build = tools.add_parser("build", help="train a model on a corpus or annotations")
+    _add_sources(build, logs=False, corpus=True)
+    _add_filters(build)
+    _add_training(build)
+    build.add_argument("--name", default=None, help="model name (default: the output's stem)")
+    build.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    build.add_argument("--force", action="store_true")
+    build.set_defaults(run=run_model_build)
+
+    rebuild = tools.add_parser(
+        "rebuild", help="a model from the frames logs saved on turns: anew, or --from M",
+        description="Reads /corpus/frame of the logs, builds sentences, then updates model M "
+                    "incrementally (--from) or trains anew. With --from and --base-corpus, also "
+                    "trains on the union and reports how far the update is from it.")
+    rebuild.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    rebuild.add_argument("--from", dest="base", default=None, metavar="MODEL")
+    rebuild.add_argument("--base-corpus", type=Path, default=None, metavar="FILE")
+    rebuild.add_argument("--redetect", action="store_true")
+    _add_filters(rebuild)
+    _add_training(rebuild)
+    rebuild.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    rebuild.add_argument("--force", action="store_true")
+    rebuild.set_defaults(run=run_model_rebuild)
+
+    show = tools.add_parser("show", help="the matrix as the paper prints it, and a heatmap")
+    show.add_argument("model", metavar="MODEL", help="a model file or name (paper-office, ...)")
+    show.add_argument("--png", type=Path, default=None, metavar="FILE")
+    show.add_argument("--classes", nargs="+", default=None, metavar="CLASS",
+                      help="only these classes, in this order")
+    show.set_defaults(run=run_model_show)
+
+    evaluate = tools.add_parser("eval", help="the paper's reliability test on annotated images")
+    evaluate.add_argument("model", metavar="MODEL")
+    _add_sources(evaluate, logs=True, corpus=False)
+    evaluate.add_argument("--targets", nargs="+", default=None, metavar="CLASS")
+    evaluate.add_argument("--json", action="store_true")
+    evaluate.add_argument("--png", type=Path, default=None, metavar="FILE")
+    evaluate.set_defaults(run=run_model_eval)
+
+    compare = tools.add_parser("compare", help="per-row rank correlation and top-3 agreement")
+    compare.add_argument("a", metavar="A")
+    compare.add_argument("b", metavar="B")
+    compare.set_defaults(run=run_model_compare)
+
+
+def _train_model(corpus: Any, params: Any, name: str, place: str | None,
+                 provenance: list[dict[str, Any]]) -> Any:
+    from objnav.semantic.model import SemanticModel
+    from objnav.semantic.training import train
+
+    state = train(corpus, params)
+    return SemanticModel.from_state(
+        name, state, params,
+        {"sha256": corpus.sha256(), "sentences": len(corpus), "sources": corpus.sources()[:50]},
+        provenance, place or "")
+
+
+def run_model_build(args: argparse.Namespace) -> int:
+    corpus, _, min_count = _corpus(args)
+    params = _params(args)
+    source = str(args.corpus or args.coco or args.voc or args.yolo)
+    model = _train_model(corpus, params, args.name or args.output.stem, args.place,
+                         [{"built_from": source, "min_count": min_count,
+                           "sentences": len(corpus)}])
+    model.save(args.output, overwrite=args.force)
+    print(f"{args.output}: {len(model.classes)} classes from {len(corpus)} sentences "
+          f"({params.trainer.value}, {params.epochs} epochs)")
+    return 0
+
+
+def matrix_distance(a: Any, b: Any) -> float:
+    """Mean absolute difference over the pairs both models know."""
+    common = [c for c in a.classes if c in set(b.classes)]
+    diffs = [abs(a.relatedness(t, o) - b.relatedness(t, o))
+             for t in common for o in common if t != o]
+    return sum(diffs) / len(diffs) if diffs else math.nan
+
+
+def run_model_rebuild(args: argparse.Namespace) -> int:
+    from objnav.semantic.corpus import Corpus
+    from objnav.semantic.errors import SemanticError
+    from objnav.semantic.model import SemanticModel
+    from objnav.semantic.paper import load_model
+    from objnav.semantic.training import update
+    from replay.corpus_frames import saved_images
+
+    images = saved_images(args.logs, redetect=args.redetect)
+    corpus = Corpus.from_images(images).filtered(min_count=args.min_count or 1,
+                                                 place_type=args.place)
+    params = _params(args)
+    entry = {"rebuilt_from_logs": [str(p) for p in args.logs], "frames": len(images),
+             "sentences": len(corpus)}
+    if args.base is None:
+        model = _train_model(corpus, params, args.output.stem, args.place, [entry])
+        print(f"{args.output}: trained anew on {len(corpus)} sentences from {len(images)} "
+              f"saved frames, {len(model.classes)} classes")
+    else:
+        base = load_model(args.base)
+        if base.state is None:
+            raise SemanticError(f"{args.base}: has no training state to continue from (a "
+                                "published matrix?); rebuild without --from")
+        state = update(base.state, corpus, params)
+        model = SemanticModel.from_state(
+            args.output.stem, state, params,
+            {"sha256": corpus.sha256(), "sentences": len(corpus), "base": base.corpus},
+            [*base.provenance, {**entry, "updated": base.name}], base.place_type)
+        print(f"{args.output}: {base.name} updated with {len(corpus)} sentences from "
+              f"{len(images)} saved frames, {len(model.classes)} classes "
+              f"({len(model.classes) - len(base.classes)} new)")
+        if args.base_corpus is not None:
+            union = Corpus.read_parquet(args.base_corpus).extended(corpus)
+            full = _train_model(union, params, "full-retrain", args.place, [])
+            print(f"update vs full retrain on the union ({len(union)} sentences): mean "
+                  f"|difference| {matrix_distance(model, full):.4f} over shared pairs")
+    model.save(args.output, overwrite=args.force)
+    return 0
+
+
+def run_model_show(args: argparse.Namespace) -> int:
+    from objnav.semantic.paper import load_model
+
+    model = load_model(args.model)
+    classes = args.classes or list(model.classes)
+    for name in classes:
+        model.index(name)
+    header = "| target \\ object | " + " | ".join(classes) + " |"
+    lines = [f"{model.name}" + (f" ({model.place_type})" if model.place_type else "") +
+             ": rows are targets, values are row-normalised relatedness", "", header,
+             "|---" * (len(classes) + 1) + "|"]
+    for target in classes:
+        cells = ["—" if target == obj else f"{model.relatedness(target, obj):.3f}".rstrip("0")
+                 .rstrip(".") for obj in classes]
+        lines.append(f"| {target} | " + " | ".join(cells) + " |")
+    print("\n".join(lines))
+    if args.png is not None:
+        _heatmap(model, classes, args.png)
+        print(f"\nheatmap: {args.png}")
+    return 0
+
+
+def _heatmap(model: Any, classes: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    values = np.array([[np.nan if t == o else model.relatedness(t, o) for o in classes]
+                       for t in classes])
+    size = 0.45 * len(classes) + 2
+    figure, axes = plt.subplots(figsize=(size + 1, size), dpi=120)
+    image = axes.imshow(values, cmap="viridis", vmin=0, vmax=1)
+    axes.set_xticks(range(len(classes)), classes, rotation=45, ha="right", fontsize=7)
+    axes.set_yticks(range(len(classes)), classes, fontsize=7)
+    if len(classes) <= 14:
+        for i in range(len(classes)):
+            for j in range(len(classes)):
+                if i != j:
+                    axes.text(j, i, f"{values[i, j]:.2f}", ha="center", va="center", fontsize=6,
+                              color="white" if values[i, j] < 0.6 else "black")
+    axes.set_xlabel("object", fontsize=8)
+    axes.set_ylabel("target", fontsize=8)
+    axes.set_title(model.name, fontsize=9)
+    figure.colorbar(image, ax=axes, fraction=0.046)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+def run_model_eval(args: argparse.Namespace) -> int:
+    from objnav.semantic.paper import load_model
+    from objnav.semantic.reliability import plot_reliability, reliability
+
+    model = load_model(args.model)
+    images, _ = _images(args)
+    report = reliability(model, images, args.targets)
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+    else:
+        print(f"reliability of {model.name} on {len(images)} images\n")
+        print(report.table())
+    if args.png is not None:
+        plot_reliability(report, args.png)
+    return 0
+
+
+def run_model_compare(args: argparse.Namespace) -> int:
+    from objnav.semantic.paper import load_model
+    from objnav.semantic.reliability import compare
+
+    a, b = load_model(args.a), load_model(args.b)
+    rows = compare(a, b)
+    print(f"{a.name} vs {b.name}: {len(rows)} shared targets\n")
+    print("| target | Spearman rho | top-3 agreement |\n|---|---|---|")
+    for row in rows:
+        rho = "—" if math.isnan(row.spearman) else f"{row.spearman:.3f}"
+        print(f"| {row.target} | {rho} | {row.top3_agreement:.2f} |")
+    valid = [r.spearman for r in rows if not math.isnan(r.spearman)]
+    mean_rho = sum(valid) / len(valid) if valid else math.nan
+    print(f"\nmean rho {mean_rho:.3f}, mean top-3 agreement "
+          f"{sum(r.top3_agreement for r in rows) / len(rows):.2f}, mean |difference| "
+          f"{matrix_distance(a, b):.3f}")
+    return 0
