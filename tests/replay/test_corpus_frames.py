@@ -7,8 +7,7 @@ from pathlib import Path
 import pytest
 
 from objnav.cli.main import main
-from objnav.messages import Topic
-from objnav.messages import convert
+from objnav.messages import Topic, convert
 from objnav.semantic.model import SemanticModel
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig

@@ -58,7 +58,7 @@ def test_voc(tmp_path: Path) -> None:
     (images,) = load_voc(tmp_path)
     assert [name for name, _ in images.objects] == ["tv", "dining table"]
     (tmp_path / "002.xml").write_text("<annotation><object><name>cup</name></object></annotation>")
-    with pytest.raises(SemanticError, match="002.xml: an <object> without"):
+    with pytest.raises(SemanticError, match=r"002\.xml: an <object> without"):
         load_voc(tmp_path)
 
 
