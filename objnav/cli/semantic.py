@@ -10,6 +10,14 @@ from typing import Any
 
 from objnav.cli.args import positive_float, positive_int
 
+# The default model: views of generated apartments (seeds from 1000; the evaluation apartment
+# is hand-made and never among them).
+DEFAULT_SCENES = 40
+DEFAULT_FIRST_SCENE = 1000
+DEFAULT_VIEWS = 80
+DEFAULT_MIN_COUNT = 20
+HELD_OUT_FIRST_SCENE = 2000
+
 
 def _add_sources(parser: argparse.ArgumentParser, *, logs: bool, corpus: bool) -> None:
     group = parser.add_argument_group("where the images come from (one of)")
@@ -24,6 +32,9 @@ def _add_sources(parser: argparse.ArgumentParser, *, logs: bool, corpus: bool) -
                            help="objnav logs: their saved-on-turn frames (/corpus/frame)")
         group.add_argument("--redetect", action="store_true",
                            help="re-detect saved frames from the logged instance masks")
+        group.add_argument("--sim", type=positive_int, default=None, metavar="N",
+                           help="random views (60 each) of N generated apartments held out "
+                                "from the default model's (seeds 2000 ..)")
 
 
 def _add_filters(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +49,8 @@ def _images(args: argparse.Namespace) -> Any:
     from objnav.semantic.errors import SemanticError
     from objnav.semantic.importers import ImportReport, load_coco, load_voc, load_yolo
 
-    chosen = [name for name in ("coco", "voc", "yolo") if getattr(args, name, None) is not None]
+    chosen = [name for name in ("coco", "voc", "yolo", "sim")
+              if getattr(args, name, None) is not None]
     logs = list(getattr(args, "logs", []) or [])
     corpus = getattr(args, "corpus", None)
     count = len(chosen) + (1 if logs else 0) + (1 if corpus else 0)
@@ -55,6 +67,13 @@ def _images(args: argparse.Namespace) -> Any:
         if args.names is None:
             raise SemanticError(f"{args.yolo}: --yolo needs --names FILE (one class per line)")
         images = load_yolo(args.yolo, args.names, report)
+    elif getattr(args, "sim", None) is not None:
+        from recorders.sim.corpus import render_views
+
+        images = render_views(range(HELD_OUT_FIRST_SCENE, HELD_OUT_FIRST_SCENE + args.sim), 60,
+                              seed=1)
+        report.images = len(images)
+        report.objects = sum(len(i.objects) for i in images)
     elif logs:
         from replay.corpus_frames import saved_images
 
@@ -138,11 +157,14 @@ def run_corpus_sim(args: argparse.Namespace) -> int:
 
 
 def _add_training(parser: argparse.ArgumentParser) -> None:
-    from objnav.semantic.training import Trainer, TrainingParams
+    from objnav.semantic.training import Measure, Trainer, TrainingParams
 
     defaults = TrainingParams()
     group = parser.add_argument_group("training")
     group.add_argument("--trainer", type=Trainer, choices=list(Trainer), default=Trainer.GENSIM)
+    group.add_argument("--measure", type=Measure, choices=list(Measure), default=defaults.measure,
+                       help="relatedness: 'context' (skip-gram's P(object near target), the "
+                            "default) or 'cosine' (the paper's cosine of class vectors)")
     group.add_argument("--vector-size", type=positive_int, default=defaults.vector_size)
     group.add_argument("--window", type=positive_int, default=defaults.skip_window,
                        help="skip_window: words taken on each side of a centre word")
@@ -162,7 +184,8 @@ def _params(args: argparse.Namespace) -> Any:
     return TrainingParams(trainer=args.trainer, vector_size=args.vector_size,
                           skip_window=args.window, num_skips=args.num_skips,
                           negative=args.negative, epochs=args.epochs, sample=args.sample,
-                          learning_rate=args.learning_rate, seed=args.seed)
+                          learning_rate=args.learning_rate, seed=args.seed,
+                          measure=args.measure)
 
 
 def register_model(commands: Any) -> None:
@@ -209,6 +232,22 @@ def register_model(commands: Any) -> None:
     evaluate.add_argument("--json", action="store_true")
     evaluate.add_argument("--png", type=Path, default=None, metavar="FILE")
     evaluate.set_defaults(run=run_model_eval)
+
+    default = tools.add_parser(
+        "default", help="regenerate the default model (sim corpora of generated apartments)",
+        description="Renders random views in generated apartments (never the evaluation "
+                    "apartment), builds the corpus from oracle detections and trains the model "
+                    "the robot uses out of the box. The same options give the same bytes; the "
+                    "shipped datasets/models/default.json is `objnav model default -o "
+                    "datasets/models/default.json --force`.")
+    default.add_argument("--scenes", type=positive_int, default=DEFAULT_SCENES, metavar="N")
+    default.add_argument("--first-scene", type=int, default=DEFAULT_FIRST_SCENE, metavar="SEED")
+    default.add_argument("--views", type=positive_int, default=DEFAULT_VIEWS, metavar="N")
+    default.add_argument("--min-count", type=positive_int, default=DEFAULT_MIN_COUNT, metavar="N")
+    _add_training(default)
+    default.add_argument("-o", "--output", type=Path, required=True, metavar="FILE")
+    default.add_argument("--force", action="store_true")
+    default.set_defaults(run=run_model_default)
 
     compare = tools.add_parser("compare", help="per-row rank correlation and top-3 agreement")
     compare.add_argument("a", metavar="A")
@@ -373,4 +412,26 @@ def run_model_compare(args: argparse.Namespace) -> int:
     print(f"\nmean rho {mean_rho:.3f}, mean top-3 agreement "
           f"{sum(r.top3_agreement for r in rows) / len(rows):.2f}, mean |difference| "
           f"{matrix_distance(a, b):.3f}")
+    return 0
+
+
+def run_model_default(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from objnav.semantic.corpus import Corpus
+    from recorders.sim.corpus import render_views
+
+    seeds = range(args.first_scene, args.first_scene + args.scenes)
+    with tqdm(total=args.scenes * args.views, unit="view", leave=False, disable=None) as bar:
+        images = render_views(seeds, args.views, args.seed, progress=bar.update)
+    corpus = Corpus.from_images(images).filtered(min_count=args.min_count)
+    params = _params(args)
+    command = (f"objnav model default --scenes {args.scenes} --first-scene {args.first_scene} "
+               f"--views {args.views} --min-count {args.min_count} --seed {args.seed}")
+    model = _train_model(corpus, params, "default", None, [{
+        "built_from": f"sim views of generated scenes {seeds.start}..{seeds.stop - 1}",
+        "command": command, "views": len(images), "sentences": len(corpus)}])
+    model.save(args.output, overwrite=args.force)
+    print(f"{args.output}: {len(model.classes)} classes from {len(corpus)} sentences of "
+          f"{len(images)} views in {args.scenes} generated scenes")
     return 0

@@ -19,23 +19,42 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.semantic.errors import SemanticError
-from objnav.semantic.training import TrainingParams, TrainingState
+from objnav.semantic.training import Measure, TrainingParams, TrainingState
 
 FORMAT = "objnav-semantic-model"
 FORMAT_VERSION = 1
 Matrix = npt.NDArray[np.float64]
 
 
-def association_matrix(vectors: Matrix) -> Matrix:
-    norms = np.linalg.norm(vectors, axis=1, keepdims=True)
-    unit = vectors / np.where(norms > 0, norms, 1.0)
-    cosine = unit @ unit.T
-    np.fill_diagonal(cosine, np.nan)
-    cosine = np.clip(cosine, 0.0, None)
-    peak = np.nanmax(cosine, axis=1, keepdims=True)
-    matrix = cosine / np.where(peak > 0, peak, 1.0)
+def _row_normalised(scores: Matrix) -> Matrix:
+    scores = np.array(scores, dtype=np.float64)
+    np.fill_diagonal(scores, np.nan)
+    scores = np.clip(scores, 0.0, None)
+    peak = np.nanmax(scores, axis=1, keepdims=True)
+    matrix = scores / np.where(peak > 0, peak, 1.0)
     np.fill_diagonal(matrix, np.nan)
     return np.asarray(matrix, dtype=np.float64)
+
+
+def association_matrix(vectors: Matrix) -> Matrix:
+    """The paper's matrix: cosine similarity of class vectors, row-normalised."""
+    norms = np.linalg.norm(vectors, axis=1, keepdims=True)
+    unit = vectors / np.where(norms > 0, norms, 1.0)
+    return _row_normalised(unit @ unit.T)
+
+
+def context_matrix(state: TrainingState) -> Matrix:
+    """Skip-gram's estimate of P(object near target), row-normalised (see Measure.CONTEXT)."""
+    logits = state.vectors @ state.context.T
+    logits -= np.max(logits, axis=1, keepdims=True)  # exp without overflow; rows are rescaled
+    counts = np.asarray(state.counts, dtype=np.float64)
+    return _row_normalised(np.exp(logits) * counts[None, :] ** 0.75)
+
+
+def matrix_for(state: TrainingState, measure: Measure) -> Matrix:
+    if measure is Measure.COSINE:
+        return association_matrix(state.vectors)
+    return context_matrix(state)
 
 
 def dumps(value: Any, indent: str = "") -> str:
@@ -73,7 +92,7 @@ class SemanticModel:
     def from_state(cls, name: str, state: TrainingState, params: TrainingParams,
                    corpus: dict[str, Any], provenance: list[dict[str, Any]],
                    place_type: str = "") -> SemanticModel:
-        return cls(name, tuple(state.words), association_matrix(state.vectors), place_type,
+        return cls(name, tuple(state.words), matrix_for(state, params.measure), place_type,
                    params.to_dict(), corpus, provenance, state)
 
     def index(self, name: str) -> int:

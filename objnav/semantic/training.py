@@ -24,6 +24,21 @@ class Trainer(StrEnum):
     TORCH = "torch"
 
 
+class Measure(StrEnum):
+    """How relatedness is read off the trained vectors.
+
+    COSINE is the paper's: cosine similarity of the two classes' word vectors — similarity of
+    their contexts (second order). CONTEXT is skip-gram's own estimate of how likely the object
+    is near the target: exp(v_target . u_object) * count(object)^0.75, the model's reading of
+    P(object | target) under negative sampling with the unigram^0.75 noise (first order).
+    On held-out sim views CONTEXT reaches about 80 % top-3 accuracy where COSINE stays near
+    35 % (docs/architecture.md, "Semantic model").
+    """
+
+    CONTEXT = "context"
+    COSINE = "cosine"
+
+
 @dataclass(frozen=True)
 class TrainingParams:
     trainer: Trainer = Trainer.GENSIM
@@ -36,6 +51,7 @@ class TrainingParams:
     sample: float = 0.0
     learning_rate: float = 0.025
     seed: int = 0
+    measure: Measure = Measure.CONTEXT
 
     def __post_init__(self) -> None:
         for name in ("vector_size", "skip_window", "num_skips", "negative", "epochs"):
@@ -46,6 +62,7 @@ class TrainingParams:
     def to_dict(self) -> dict[str, Any]:
         values = asdict(self)
         values["trainer"] = self.trainer.value
+        values["measure"] = self.measure.value
         return values
 
     @classmethod
@@ -53,6 +70,8 @@ class TrainingParams:
         known = {k: v for k, v in values.items() if k in cls.__dataclass_fields__}
         if "trainer" in known:
             known["trainer"] = Trainer(known["trainer"])
+        if "measure" in known:
+            known["measure"] = Measure(known["measure"])
         return cls(**known)
 
 

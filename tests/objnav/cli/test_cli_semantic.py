@@ -73,3 +73,21 @@ def test_bad_inputs(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert_one_line_error(code, err, "does not know class 'giraffe'")
     code, _, err = run(capsys, "model", "show", tmp_path / "none.json")
     assert_one_line_error(code, err, "no such model file")
+
+
+def test_default_model_regenerates_byte_for_byte(capsys: pytest.CaptureFixture[str],
+                                                 tmp_path: Path) -> None:
+    from objnav.semantic.paper import load_model
+
+    outputs = []
+    for name in ("a.json", "b.json"):
+        path = tmp_path / name
+        code, _, _ = run(capsys, "model", "default", "--scenes", "2", "--views", "12",
+                         "--min-count", "1", "--epochs", "5", "-o", path)
+        assert code == 0
+        outputs.append(path.read_bytes())
+    assert outputs[0] == outputs[1]
+    shipped = load_model("default")
+    assert shipped.provenance[0]["command"] == (
+        "objnav model default --scenes 40 --first-scene 1000 --views 80 --min-count 20 --seed 0")
+    assert {"cup", "keyboard", "teddy bear", "mouse"} <= set(shipped.classes)

@@ -6,7 +6,14 @@ import pytest
 from objnav.semantic.corpus import Corpus
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel, association_matrix
-from objnav.semantic.training import Trainer, TrainingParams, skipgram_pairs, train, update
+from objnav.semantic.training import (
+    Measure,
+    Trainer,
+    TrainingParams,
+    skipgram_pairs,
+    train,
+    update,
+)
 from tests.objnav.semantic.fixtures import KITCHEN, OFFICE, synthetic_corpus
 
 
@@ -31,10 +38,13 @@ def test_same_seed_same_matrix_bytes(trainer: Trainer) -> None:
     assert association_matrix(other.vectors).tobytes() != association_matrix(a.vectors).tobytes()
 
 
+@pytest.mark.parametrize("measure", list(Measure))
 @pytest.mark.parametrize("trainer", list(Trainer))
-def test_learned_relatedness_follows_cooccurrence(trainer: Trainer) -> None:
-    state = train(synthetic_corpus(), TrainingParams(trainer=trainer, epochs=30))
-    model = SemanticModel.from_state("m", state, TrainingParams(trainer=trainer), {}, [])
+def test_learned_relatedness_follows_cooccurrence(trainer: Trainer, measure: Measure) -> None:
+    params = TrainingParams(trainer=trainer, epochs=30, measure=measure)
+    state = train(synthetic_corpus(), params)
+    model = SemanticModel.from_state("m", state, params, {}, [])
+    assert model.training["measure"] == measure.value
     for target, same, other in (("keyboard", OFFICE, KITCHEN), ("cup", KITCHEN, OFFICE)):
         top = model.top(target, 3)
         assert all(name in same for name in top), (target, top)
@@ -43,11 +53,18 @@ def test_learned_relatedness_follows_cooccurrence(trainer: Trainer) -> None:
 
 
 def test_rows_are_normalised() -> None:
+    from objnav.semantic.model import context_matrix
+
     state = train(synthetic_corpus(40), TrainingParams(epochs=5))
-    matrix = association_matrix(state.vectors)
-    assert np.all(np.isnan(np.diag(matrix)))
-    assert np.allclose(np.nanmax(matrix, axis=1), 1.0)
-    assert np.nanmin(matrix) >= 0.0
+    for matrix in (association_matrix(state.vectors), context_matrix(state)):
+        assert np.all(np.isnan(np.diag(matrix)))
+        assert np.allclose(np.nanmax(matrix, axis=1), 1.0)
+        assert np.nanmin(matrix) >= 0.0
+    # The paper's measure is the cosine of the two class vectors, scaled per row.
+    v = state.vectors / np.linalg.norm(state.vectors, axis=1, keepdims=True)
+    row = np.clip(v[0] @ v.T, 0, None)
+    row[0] = np.nan
+    assert np.allclose(association_matrix(state.vectors)[0], row / np.nanmax(row), equal_nan=True)
 
 
 def test_incremental_update_adds_a_class() -> None:
