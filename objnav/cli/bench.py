@@ -39,6 +39,17 @@ def register(commands: Any) -> None:
     sim.add_argument("--dir", type=Path, default=None, metavar="DIR")
     sim.set_defaults(run=run_sim)
 
+    model = suites.add_parser(
+        "model", help="skip-gram training throughput and incremental update",
+        description="Trains gensim skip-gram on a synthetic corpus of 1M sentences of 8 words "
+                    "(5 epochs, one worker), the paper-exact torch trainer on a part of it, and "
+                    "times an incremental update of 1k sentences against a full retrain.")
+    model.add_argument("--sentences", type=positive_int, default=1_000_000)
+    model.add_argument("--epochs", type=positive_int, default=5)
+    model.add_argument("--torch-sentences", type=positive_int, default=20_000)
+    model.add_argument("--update-sentences", type=positive_int, default=1_000)
+    model.set_defaults(run=run_model)
+
 
 def run_log(args: argparse.Namespace) -> int:
     from replay.bench import LogBenchConfig, run_log_bench
@@ -57,3 +68,12 @@ def run_sim(args: argparse.Namespace) -> int:
                                           directory=args.dir))
     print(result.report())
     return 0 if result.target_met else 1
+
+
+def run_model(args: argparse.Namespace) -> int:
+    from objnav.semantic.bench import run_model_bench
+
+    result = run_model_bench(args.sentences, args.epochs, args.torch_sentences,
+                             args.update_sentences)
+    print(result.report())
+    return 0 if result.targets_met else 1
