@@ -106,11 +106,7 @@ class LogReader:
 
         What was found damaged is in ``warnings`` and, unless ``quiet``, logged as warnings.
         """
-        self.path = Path(path)
-        if not self.path.exists():
-            raise LogNotFoundError(f"{self.path}: no such file")
-        if self.path.is_dir():
-            raise ReplayError(f"{self.path}: is a directory, not an MCAP log")
+        self.path = resolve_log_path(Path(path))
         try:
             self._stream: IO[bytes] = open(self.path, "rb")  # noqa: SIM115  # closed by close()
         except OSError as err:
@@ -360,6 +356,22 @@ class LogReader:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
+
+
+def resolve_log_path(path: Path) -> Path:
+    """``path`` itself, or the one .mcap file inside a ROS 2 bag directory."""
+    if not path.exists():
+        raise LogNotFoundError(f"{path}: no such file")
+    if not path.is_dir():
+        return path
+    files = sorted(path.glob("*.mcap"))
+    if len(files) == 1:
+        return files[0]
+    if not files:
+        raise ReplayError(f"{path}: is a directory with no .mcap file (a sqlite3 bag? convert "
+                          "it with objnav import)")
+    raise ReplayError(f"{path}: holds {len(files)} .mcap files (a split bag); give one of them: "
+                      f"{', '.join(f.name for f in files[:4])}")
 
 
 def _in_window(t: int, start_ns: int | None, end_ns: int | None) -> bool:

@@ -17,6 +17,8 @@ DEFAULT_FIRST_SCENE = 1000
 DEFAULT_VIEWS = 80
 DEFAULT_MIN_COUNT = 20
 HELD_OUT_FIRST_SCENE = 2000
+AUTO_EPOCH_WORDS = 20_000_000
+MIN_AUTO_EPOCHS = 5
 
 
 def _add_sources(parser: argparse.ArgumentParser, *, logs: bool, corpus: bool) -> None:
@@ -93,6 +95,7 @@ def default_min_count(images: int) -> int:
 
 def _corpus(args: argparse.Namespace) -> Any:
     from objnav.semantic.corpus import Corpus
+    from objnav.semantic.errors import SemanticError
 
     images, report = _images(args)
     if images is None:
@@ -102,6 +105,10 @@ def _corpus(args: argparse.Namespace) -> Any:
         corpus = Corpus.from_images(images)
         min_count = args.min_count or default_min_count(report.images)
     filtered = corpus.filtered(min_count=min_count, place_type=args.place)
+    if args.place and not len(filtered):
+        places = sorted({s.place_type for s in corpus.sentences if s.place_type})
+        raise SemanticError(f"no sentences of place type {args.place!r} (the images carry "
+                            f"{', '.join(places) if places else 'no place types'})")
     return filtered, report, min_count
 
 
@@ -171,19 +178,28 @@ def _add_training(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--num-skips", type=positive_int, default=defaults.num_skips,
                        help="pairs drawn per centre word (torch trainer)")
     group.add_argument("--negative", type=positive_int, default=defaults.negative)
-    group.add_argument("--epochs", type=positive_int, default=defaults.epochs)
+    group.add_argument("--epochs", type=positive_int, default=None,
+                       help=f"passes over the corpus (default: about {AUTO_EPOCH_WORDS:,} words "
+                            f"of training, between {MIN_AUTO_EPOCHS} and {defaults.epochs} epochs)")
     group.add_argument("--sample", type=float, default=defaults.sample,
                        help="gensim's down-sampling of frequent words (default 0: off)")
     group.add_argument("--learning-rate", type=positive_float, default=defaults.learning_rate)
     group.add_argument("--seed", type=int, default=defaults.seed)
 
 
-def _params(args: argparse.Namespace) -> Any:
+def auto_epochs(corpus: Any, maximum: int) -> int:
+    """Small corpora need many passes, large ones few: aim at a fixed amount of training."""
+    words = sum(len(s.words) for s in corpus.sentences)
+    return max(MIN_AUTO_EPOCHS, min(maximum, math.ceil(AUTO_EPOCH_WORDS / max(words, 1))))
+
+
+def _params(args: argparse.Namespace, corpus: Any) -> Any:
     from objnav.semantic.training import TrainingParams
 
+    epochs = args.epochs or auto_epochs(corpus, TrainingParams().epochs)
     return TrainingParams(trainer=args.trainer, vector_size=args.vector_size,
                           skip_window=args.window, num_skips=args.num_skips,
-                          negative=args.negative, epochs=args.epochs, sample=args.sample,
+                          negative=args.negative, epochs=epochs, sample=args.sample,
                           learning_rate=args.learning_rate, seed=args.seed,
                           measure=args.measure)
 
@@ -269,7 +285,7 @@ def _train_model(corpus: Any, params: Any, name: str, place: str | None,
 
 def run_model_build(args: argparse.Namespace) -> int:
     corpus, _, min_count = _corpus(args)
-    params = _params(args)
+    params = _params(args, corpus)
     source = str(args.corpus or args.coco or args.voc or args.yolo)
     model = _train_model(corpus, params, args.name or args.output.stem, args.place,
                          [{"built_from": source, "min_count": min_count,
@@ -299,7 +315,7 @@ def run_model_rebuild(args: argparse.Namespace) -> int:
     images = saved_images(args.logs, redetect=args.redetect)
     corpus = Corpus.from_images(images).filtered(min_count=args.min_count or 1,
                                                  place_type=args.place)
-    params = _params(args)
+    params = _params(args, corpus)
     entry = {"rebuilt_from_logs": [str(p) for p in args.logs], "frames": len(images),
              "sentences": len(corpus)}
     if args.base is None:
@@ -425,7 +441,7 @@ def run_model_default(args: argparse.Namespace) -> int:
     with tqdm(total=args.scenes * args.views, unit="view", leave=False, disable=None) as bar:
         images = render_views(seeds, args.views, args.seed, progress=bar.update)
     corpus = Corpus.from_images(images).filtered(min_count=args.min_count)
-    params = _params(args)
+    params = _params(args, corpus)
     command = (f"objnav model default --scenes {args.scenes} --first-scene {args.first_scene} "
                f"--views {args.views} --min-count {args.min_count} --seed {args.seed}")
     model = _train_model(corpus, params, "default", None, [{

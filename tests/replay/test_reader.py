@@ -110,6 +110,8 @@ def test_log_from_mcap_ros2_support_with_a_custom_type(tmp_path: Path) -> None:
 
 def test_log_from_a_rosbags_rosbag2_mcap(tmp_path: Path) -> None:
     path = write_with_rosbags(tmp_path / "bag")
+    with LogReader(tmp_path / "bag") as reader:  # the bag directory works like its .mcap
+        assert reader.path == path
     with LogReader(path) as reader:
         summary = reader.summary()
         assert summary.profile == "ros2"
