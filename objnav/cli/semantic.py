@@ -70,10 +70,7 @@ def _images(args: argparse.Namespace) -> Any:
             raise SemanticError(f"{args.yolo}: --yolo needs --names FILE (one class per line)")
         images = load_yolo(args.yolo, args.names, report)
     elif getattr(args, "sim", None) is not None:
-        from recorders.sim.corpus import render_views
-
-        images = render_views(range(HELD_OUT_FIRST_SCENE, HELD_OUT_FIRST_SCENE + args.sim), 60,
-                              seed=1)
+        images = _sim_views(range(HELD_OUT_FIRST_SCENE, HELD_OUT_FIRST_SCENE + args.sim), 60, 1)
         report.images = len(images)
         report.objects = sum(len(i.objects) for i in images)
     elif logs:
@@ -147,15 +144,21 @@ def run_corpus_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_corpus_sim(args: argparse.Namespace) -> int:
+def _sim_views(seeds: range, views: int, seed: int) -> Any:
+    """Random views of generated scenes, with a progress bar."""
     from tqdm import tqdm
 
-    from objnav.semantic.corpus import Corpus
     from recorders.sim.corpus import render_views
 
-    seeds = range(args.first_scene, args.first_scene + args.scenes)
-    with tqdm(total=args.scenes * args.views, unit="view", leave=False, disable=None) as bar:
-        images = render_views(seeds, args.views, args.seed, progress=bar.update)
+    with tqdm(total=len(seeds) * views, unit="view", leave=False, disable=None) as bar:
+        return render_views(seeds, views, seed, progress=bar.update)
+
+
+def run_corpus_sim(args: argparse.Namespace) -> int:
+    from objnav.semantic.corpus import Corpus
+
+    images = _sim_views(range(args.first_scene, args.first_scene + args.scenes), args.views,
+                        args.seed)
     corpus = Corpus.from_images(images)
     corpus.write_parquet(args.output, overwrite=args.force)
     print(f"{args.output}: {len(corpus)} sentences from {len(images)} views of "
@@ -432,14 +435,10 @@ def run_model_compare(args: argparse.Namespace) -> int:
 
 
 def run_model_default(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from objnav.semantic.corpus import Corpus
-    from recorders.sim.corpus import render_views
 
     seeds = range(args.first_scene, args.first_scene + args.scenes)
-    with tqdm(total=args.scenes * args.views, unit="view", leave=False, disable=None) as bar:
-        images = render_views(seeds, args.views, args.seed, progress=bar.update)
+    images = _sim_views(seeds, args.views, args.seed)
     corpus = Corpus.from_images(images).filtered(min_count=args.min_count)
     params = _params(args, corpus)
     command = (f"objnav model default --scenes {args.scenes} --first-scene {args.first_scene} "
