@@ -76,6 +76,19 @@ class EpisodeConfig:
             raise SimError(f"the control rate ({self.control_rate_hz} Hz) must be a multiple of "
                            f"the camera rate ({self.camera_rate_hz} Hz)")
 
+    @classmethod
+    def from_json(cls, text: str) -> EpisodeConfig:
+        """The configuration ``to_json`` wrote (the config.json attachment of a sim log)."""
+        try:
+            values = json.loads(text)
+            camera = CameraConfig(**values.pop("camera"))
+            robot = RobotConfig(**values.pop("robot"))
+            oracle = OracleConfig(**values.pop("oracle"))
+            strategy = Strategy(values.pop("strategy"))
+            return cls(**values, strategy=strategy, camera=camera, robot=robot, oracle=oracle)
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+            raise SimError(f"not an episode configuration: {err}") from None
+
     def to_json(self) -> str:
         def plain(value: Any) -> Any:
             if isinstance(value, dict):
@@ -157,6 +170,25 @@ def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator
     return PlanarPose(x, y, float(rng.uniform(-math.pi, math.pi)))
 
 
+def _seeds(seed: int) -> list[np.random.SeedSequence]:
+    """The episode's seed split per consumer: start, odometry, depth noise, detector, policy."""
+    return list(np.random.SeedSequence(seed).spawn(5))
+
+
+def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str]) -> Brain:
+    """The brain of an episode, as built live and as rebuilt for replay."""
+    detector_seed, policy_seed = _seeds(config.seed)[3:]
+    detector = OracleDetector(instance_classes, config.oracle,
+                              seed=int(np.random.default_rng(detector_seed).integers(2**31)))
+    policy = make_policy(config.strategy, PolicyConfig(
+        target=config.target, max_linear_mps=config.robot.max_linear_mps,
+        max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
+        np.random.default_rng(policy_seed))
+    return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
+                                               camera_pitch_rad=config.camera.pitch_rad,
+                                               robot_radius_m=config.robot.radius_m))
+
+
 def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:
     counts = np.bincount(frame.instances.reshape(-1))
     return any(i < len(counts) and counts[i] >= min_pixels for i in target_ids)
@@ -180,16 +212,15 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
     scene_path = resolve_scene(config.scene)
     scene = load_scene(scene_path)
     targets = target_footprints(scene, config.target)
-    seeds = np.random.SeedSequence(config.seed).spawn(5)
-    start_rng, odom_rng, depth_rng, detector_rng, policy_rng = (np.random.default_rng(s)
-                                                                for s in seeds)
+    start_rng, odom_rng, depth_rng = (np.random.default_rng(s)
+                                      for s in _seeds(config.seed)[:3])
     space = free_space(scene, config.robot.radius_m)
     start = sample_start(space, targets, start_rng, config.min_start_distance_m,
                          config.success_radius_m)
     world = SimWorld(scene, config.camera, depth_rng)
     try:
         return _loop(config, scene, scene_path, targets, start, world, writer, progress,
-                     odom_rng, detector_rng, policy_rng, wall_start)
+                     odom_rng, wall_start)
     finally:
         world.close()
 
@@ -197,18 +228,10 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
 def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[Rect],
           start: PlanarPose, world: SimWorld, writer: LogWriter | None,
           progress: Callable[[float], None] | None, odom_rng: np.random.Generator,
-          detector_rng: np.random.Generator, policy_rng: np.random.Generator,
           wall_start: float) -> EpisodeResult:
     classes = instance_table(world.instances)
     target_ids = {i for i, cls in classes.items() if cls == config.target}
-    detector = OracleDetector(classes, config.oracle, seed=int(detector_rng.integers(2**31)))
-    policy = make_policy(config.strategy, PolicyConfig(
-        target=config.target, max_linear_mps=config.robot.max_linear_mps,
-        max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
-        policy_rng)
-    brain = Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
-                                                camera_pitch_rad=config.camera.pitch_rad,
-                                                robot_radius_m=config.robot.radius_m))
+    brain = episode_brain(config, classes)
     robot = Robot(config.robot, start, scene.obstacles(), odom_rng)
     intrinsics = config.camera.intrinsics
     stages = _Stages()

@@ -1,0 +1,107 @@
+"""Replay from a log alone: byte-identical outputs, named divergences, what-if changes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from objnav.cli.main import main
+from objnav.messages import Topic
+from recorders.mcap import Attachment, LogWriter
+from recorders.sim.camera import CameraConfig
+from recorders.sim.episode import EpisodeConfig, run_episode
+from replay.engine import Changes, apply_setting, replay_log, verify
+from replay.errors import ReplayError
+from replay.reader import LogReader
+
+
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("replay") / "episode.mcap"
+    with LogWriter(path) as writer:
+        run_episode(EpisodeConfig(seed=2, max_time_s=20.0,
+                                  camera=CameraConfig(width=128, height=96)), writer)
+    return path
+
+
+def test_replay_matches_every_logged_output(sim_log: Path) -> None:
+    with LogReader(sim_log) as reader:
+        result = replay_log(reader)
+        report = verify(reader, result)
+    assert report.identical and report.first is None
+    counts = {t.topic: t.matched for t in report.topics}
+    assert counts[Topic.CMD_VEL] == 201 and counts[Topic.DETECTIONS] == 101
+    assert counts[Topic.DECISION] >= 1
+
+
+def test_replaying_twice_gives_identical_bytes(sim_log: Path) -> None:
+    with LogReader(sim_log) as reader:
+        first, second = replay_log(reader), replay_log(reader)
+    assert first.outputs == second.outputs
+
+
+def test_an_altered_output_byte_is_the_first_divergence(sim_log: Path, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    with LogReader(sim_log) as reader:
+        target = [m for m in reader.raw_messages([Topic.CMD_VEL])][50]
+    # Rewrite the log with one byte of the 51st /cmd_vel changed (the last byte: angular.z).
+    altered = tmp_path / "altered.mcap"
+    with LogReader(sim_log) as reader, LogWriter(altered) as writer:
+        for attachment in reader.attachments():
+            writer.attach(Attachment(attachment.name, attachment.media_type,
+                                     bytes(attachment.data)))
+        for message in reader.raw_messages():
+            data = message.data
+            if message.topic == Topic.CMD_VEL and message.log_time_ns == target.log_time_ns:
+                data = data[:-1] + bytes([data[-1] ^ 0x40])
+            writer.write_serialized(message.topic, message.msgtype, data, message.log_time_ns)
+    code = main(["replay", str(altered), "--verify"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "first divergence: mismatch on /cmd_vel #50" in out
+    assert "angular.z" in out
+
+
+def test_a_changed_setting_diverges(sim_log: Path, tmp_path: Path,
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "whatif.mcap"
+    code = main(["replay", str(sim_log), "--set", "oracle.min_pixels=100000", "--verify",
+                 "-o", str(out)])
+    text = capsys.readouterr().out
+    assert code == 1 and "open loop" in text and "first divergence" in text
+    with LogReader(out) as reader:
+        topics = {t.topic for t in reader.topics()}
+        assert reader.metadata()["objnav.replay"]["changes"] == '{"oracle.min_pixels": "100000"}'
+        assert b'"min_pixels": 100000' in (reader.attachment("config.json") or b"")
+    assert {Topic.COLOR_IMAGE, Topic.ODOM, Topic.DETECTIONS, Topic.CMD_VEL} <= topics
+    # The replayed log replays to itself.
+    assert main(["replay", str(out), "--verify"]) == 0
+
+
+def test_settings_are_typed_and_checked() -> None:
+    config = EpisodeConfig()
+    assert apply_setting(config, "oracle.min_pixels", "80").oracle.min_pixels == 80
+    assert apply_setting(config, "target", "mouse").target == "mouse"
+    with pytest.raises(ReplayError, match=r"--set oracle\.bogus: unknown setting 'bogus'"):
+        apply_setting(config, "oracle.bogus", "1")
+    with pytest.raises(ReplayError, match="expected int"):
+        apply_setting(config, "oracle.min_pixels", "many")
+
+
+def test_missing_inputs_or_attachments(sim_log: Path, tmp_path: Path) -> None:
+    bare = tmp_path / "bare.mcap"
+    with LogReader(sim_log) as reader, LogWriter(bare) as writer:
+        for message in reader.raw_messages([Topic.ODOM, Topic.CAMERA_INFO, Topic.COLOR_IMAGE,
+                                            Topic.DEPTH_IMAGE]):
+            writer.write_serialized(message.topic, message.msgtype, message.data,
+                                    message.log_time_ns)
+    with LogReader(bare) as reader, pytest.raises(ReplayError, match=r"no config\.json"):
+        replay_log(reader)
+    no_odom = tmp_path / "no-odom.mcap"
+    with LogReader(sim_log) as reader, LogWriter(no_odom) as writer:
+        for message in reader.raw_messages([Topic.CAMERA_INFO]):
+            writer.write_serialized(message.topic, message.msgtype, message.data,
+                                    message.log_time_ns)
+    with LogReader(no_odom) as reader, pytest.raises(ReplayError, match="no /camera/color/image_raw"):
+        replay_log(reader, Changes())
