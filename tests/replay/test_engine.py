@@ -105,3 +105,23 @@ def test_missing_inputs_or_attachments(sim_log: Path, tmp_path: Path) -> None:
                                     message.log_time_ns)
     with LogReader(no_odom) as reader, pytest.raises(ReplayError, match="no /camera/color/image_raw"):
         replay_log(reader, Changes())
+
+
+def test_diff_finds_the_first_changed_decision(sim_log: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    same = tmp_path / "same.mcap"
+    assert main(["replay", str(sim_log), "-o", str(same)]) == 0
+    capsys.readouterr()
+    assert main(["diff", str(sim_log), str(same), "--json"]) == 0
+    unchanged = json.loads(capsys.readouterr().out)
+    assert unchanged["decisions"]["changed"] == 0 and unchanged["first_divergence_ns"] is None
+    assert unchanged["open_loop"] is True
+    other = tmp_path / "bed.mcap"
+    assert main(["replay", str(sim_log), "--set", "target=bed", "-o", str(other)]) == 0
+    capsys.readouterr()
+    assert main(["diff", str(sim_log), str(other)]) == 0
+    text = capsys.readouterr().out
+    assert "open-loop replay" in text and "first divergent decision at" in text
+    assert "approach_target bed" in text

@@ -1,0 +1,32 @@
+"""`objnav diff A B`: decisions of two logs (a log and its replay, or two runs) compared."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser(
+        "diff", help="compare the decisions of two logs",
+        description="Aligns the /decision messages of A and B by log time and lists where the "
+                    "choice (mode, object, goal) differs: the first divergent decision, how many "
+                    "changed, and a per-decision table.")
+    parser.add_argument("a", type=Path, metavar="A")
+    parser.add_argument("b", type=Path, metavar="B")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--limit", type=int, default=30, metavar="N", help="table rows (30)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from replay.diff import diff_decisions
+
+    result = diff_decisions(args.a, args.b)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        print(result.report(args.limit))
+    return 0
