@@ -57,7 +57,10 @@ def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
 
 
 class Brain:
-    def __init__(self, detector: Detector, policy: Policy, config: BrainConfig | None = None) -> None:
+    def __init__(self, detector: Detector | None, policy: Policy,
+                 config: BrainConfig | None = None) -> None:
+        """A brain with ``detector`` None takes its detections from /detections messages (the
+        way to replay only the policy of a run, on the perception it logged)."""
         self.detector = detector
         self.policy = policy
         self.config = config or BrainConfig()
@@ -72,13 +75,21 @@ class Brain:
         if topic == Topic.CAMERA_INFO:
             self._intrinsics = c.camera_info_from_msg(message)
             return []
-        if topic in (Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.INSTANCES):
+        if self.detector is None:
+            if topic == Topic.DEPTH_IMAGE and self._intrinsics is not None:
+                self._clearance = front_clearance(c.image_from_msg(message), self._intrinsics,
+                                                  self.config)
+            elif topic == Topic.DETECTIONS:
+                self._detections = tuple(c.detections_from_msg(message))
+                self._frame_stamp = c.time_from_msg(message.header.stamp)
+        elif topic in (Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.INSTANCES):
             return self._on_image(topic, message, log_time_ns)
         if topic == Topic.ODOM:
             return self._on_odometry(message, log_time_ns)
         return []
 
     def _on_image(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
+        assert self.detector is not None
         stamp = c.time_from_msg(message.header.stamp)
         parts = self._pending.setdefault(stamp, {})
         parts[topic] = message

@@ -26,6 +26,15 @@ from replay.jsonify import to_jsonable
 from replay.reader import LogReader
 
 REQUIRED_INPUTS = (Topic.CAMERA_INFO, Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.ODOM)
+POLICY_INPUTS = (Topic.CAMERA_INFO, Topic.DEPTH_IMAGE, Topic.DETECTIONS, Topic.ODOM)
+
+
+class Nodes(Enum):
+    """Which nodes a replay re-runs: all of them on the logged sensors, or only the policy on
+    the logged perception (detections)."""
+
+    ALL = "all"
+    POLICY = "policy"
 OUTPUT_TOPICS = topics_with_role(Role.OUTPUT)
 REPLAY_METADATA = "objnav.replay"
 
@@ -121,8 +130,11 @@ def episode_config(reader: LogReader, changes: Changes | None = None) -> Episode
     return config
 
 
-def rebuild_brain(reader: LogReader, changes: Changes | None = None) -> tuple[Brain, EpisodeConfig]:
+def rebuild_brain(reader: LogReader, changes: Changes | None = None,
+                  nodes: Nodes = Nodes.ALL) -> tuple[Brain, EpisodeConfig]:
     config = episode_config(reader, changes)
+    if nodes is Nodes.POLICY:
+        return episode_brain(config, None), config
     scene_text = reader.attachment("scene.toml")
     if scene_text is None:
         raise ReplayError(f"{reader.path}: no scene.toml attachment (the oracle detector needs "
@@ -152,18 +164,35 @@ class ReplayResult:
     outputs: list[Output] = field(default_factory=list)
 
 
+def _policy_order(messages: Iterable[Any]) -> Iterable[Any]:
+    """Messages of one log time with odometry last: live, the detections of a frame were made
+    before the policy stepped on that tick's odometry, though they were logged after it."""
+    batch: list[Any] = []
+    for message in messages:
+        if batch and message.log_time_ns != batch[0].log_time_ns:
+            yield from sorted(batch, key=lambda m: m.topic == Topic.ODOM)
+            batch = []
+        batch.append(message)
+    yield from sorted(batch, key=lambda m: m.topic == Topic.ODOM)
+
+
 def replay_log(reader: LogReader, changes: Changes | None = None,
-               progress: Callable[[int], None] | None = None) -> ReplayResult:
+               progress: Callable[[int], None] | None = None,
+               nodes: Nodes = Nodes.ALL) -> ReplayResult:
     changes = changes or Changes()
     present = {t.topic for t in reader.topics()}
-    missing = [t.value for t in REQUIRED_INPUTS if t not in present]
+    needed = POLICY_INPUTS if nodes is Nodes.POLICY else REQUIRED_INPUTS
+    missing = [t.value for t in needed if t not in present]
     if missing:
         raise ReplayError(f"{reader.path}: no {', '.join(missing)} (inputs the brain needs)")
-    brain, config = rebuild_brain(reader, changes)
+    brain, config = rebuild_brain(reader, changes, nodes)
     result = ReplayResult(reader.path, config, changes)
     store = typestore()
-    inputs = [t for t in topics_with_role(Role.INPUT) if t in present]
-    for message in reader.messages(inputs):
+    if nodes is Nodes.POLICY:
+        stream: Iterable[Any] = _policy_order(reader.messages(list(POLICY_INPUTS)))
+    else:
+        stream = reader.messages([t for t in topics_with_role(Role.INPUT) if t in present])
+    for message in stream:
         result.inputs += 1
         for topic, out, log_time in brain.on_message(message.topic, message.message,
                                                      message.log_time_ns):
@@ -236,9 +265,10 @@ def field_differences(a: Any, b: Any, path: str = "") -> list[str]:
     return [] if a == b else [path or "(message)"]
 
 
-def verify(reader: LogReader, result: ReplayResult) -> VerifyReport:
+def verify(reader: LogReader, result: ReplayResult, nodes: Nodes = Nodes.ALL) -> VerifyReport:
     present = {t.topic for t in reader.topics()}
-    topics = sorted((set(OUTPUT_TOPICS) & present) | {o.topic for o in result.outputs})
+    produced = set(OUTPUT_TOPICS) - ({Topic.DETECTIONS} if nodes is Nodes.POLICY else set())
+    topics = sorted((produced & present) | {o.topic for o in result.outputs})
     logged: dict[str, list[tuple[int, bytes, str]]] = {t: [] for t in topics}
     for message in reader.raw_messages(topics):
         logged[message.topic].append((message.log_time_ns, message.data, message.msgtype))

@@ -50,6 +50,15 @@ def register(commands: Any) -> None:
     model.add_argument("--update-sentences", type=positive_int, default=1_000)
     model.set_defaults(run=run_model)
 
+    replay = suites.add_parser(
+        "replay", help="real-time factors of replay and the batch speed-up",
+        description="Records a few episodes, then times a policy-only replay, a full replay and "
+                    "a batch --verify on 1 and 2 workers.")
+    replay.add_argument("--sim-seconds", type=positive_float, default=60.0, metavar="S")
+    replay.add_argument("--logs", type=positive_int, default=4, metavar="N")
+    replay.add_argument("--dir", type=Path, default=None, metavar="DIR")
+    replay.set_defaults(run=run_replay)
+
 
 def run_log(args: argparse.Namespace) -> int:
     from replay.bench import LogBenchConfig, run_log_bench
@@ -75,5 +84,13 @@ def run_model(args: argparse.Namespace) -> int:
 
     result = run_model_bench(args.sentences, args.epochs, args.torch_sentences,
                              args.update_sentences)
+    print(result.report())
+    return 0 if result.targets_met else 1
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    from replay.bench_replay import run_replay_bench
+
+    result = run_replay_bench(args.sim_seconds, args.logs, args.dir)
     print(result.report())
     return 0 if result.targets_met else 1

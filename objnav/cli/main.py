@@ -17,7 +17,8 @@ EXIT_ERROR = 1
 EXIT_USAGE = 2
 
 # Every command group, in the order `objnav --help` lists them.
-COMMANDS = (info.register, log.register, record.register, replay.register, diff.register,
+COMMANDS = (info.register, log.register, record.register, replay.register, replay.register_resim,
+            diff.register,
             sim.register_scene,
             semantic.register_corpus, semantic.register_model, bench.register, demo.register)
 

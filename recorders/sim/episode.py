@@ -29,12 +29,14 @@ from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
 from recorders.sim.camera import CameraConfig
 from recorders.sim.errors import SceneError, SimError
 from recorders.sim.geometry import Rect
+from recorders.sim.metrics import shortest_path_length, spl
 from recorders.sim.reachability import FreeSpace, free_space
 from recorders.sim.robot import PlanarPose, Robot, RobotConfig
 from recorders.sim.scene import Scene, load_scene
 from recorders.sim.world import Frame, SimWorld, instance_table
 
 T = TypeVar("T")
+EPISODE_METADATA = "objnav.episode"
 NS_PER_S = 1_000_000_000
 EPOCH_NS = 1_700_000_000 * NS_PER_S  # sim time 0 in log time
 
@@ -114,6 +116,18 @@ class EpisodeResult:
     messages: int = 0
     wall_s: float = 0.0
     stage_s: dict[str, float] = field(default_factory=dict)
+    shortest_path_m: float = math.inf
+
+    @property
+    def spl(self) -> float:
+        return spl(self.outcome is Outcome.SUCCESS, self.shortest_path_m, self.path_length_m)
+
+    def metadata(self) -> dict[str, str]:
+        """The ``objnav.episode`` record: how the episode ended."""
+        return {"outcome": self.outcome.value, "cause": self.cause.value,
+                "time_s": f"{self.time_s:.3f}", "path_length_m": f"{self.path_length_m:.4f}",
+                "shortest_path_m": f"{self.shortest_path_m:.4f}", "spl": f"{self.spl:.4f}",
+                "target_seen": str(self.target_seen).lower(), "decisions": str(self.decisions)}
 
     @property
     def real_time_factor(self) -> float:
@@ -175,11 +189,13 @@ def _seeds(seed: int) -> list[np.random.SeedSequence]:
     return list(np.random.SeedSequence(seed).spawn(5))
 
 
-def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str]) -> Brain:
-    """The brain of an episode, as built live and as rebuilt for replay."""
+def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None) -> Brain:
+    """The brain of an episode, as built live and as rebuilt for replay; without an instance
+    table it has no detector and reads /detections (policy-only replay)."""
     detector_seed, policy_seed = _seeds(config.seed)[3:]
-    detector = OracleDetector(instance_classes, config.oracle,
-                              seed=int(np.random.default_rng(detector_seed).integers(2**31)))
+    detector = None if instance_classes is None else OracleDetector(
+        instance_classes, config.oracle,
+        seed=int(np.random.default_rng(detector_seed).integers(2**31)))
     policy = make_policy(config.strategy, PolicyConfig(
         target=config.target, max_linear_mps=config.robot.max_linear_mps,
         max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
@@ -207,9 +223,12 @@ class _Stages:
 
 
 def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
-                progress: Callable[[float], None] | None = None) -> EpisodeResult:
+                progress: Callable[[float], None] | None = None,
+                scene_file: Path | None = None) -> EpisodeResult:
+    """Run (and record, given a writer) one episode; ``scene_file`` overrides ``config.scene``
+    (resimulation uses the scene attached to the log)."""
     wall_start = time.perf_counter()
-    scene_path = resolve_scene(config.scene)
+    scene_path = scene_file or resolve_scene(config.scene)
     scene = load_scene(scene_path)
     targets = target_footprints(scene, config.target)
     start_rng, odom_rng, depth_rng = (np.random.default_rng(s)
@@ -219,10 +238,15 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
                          config.success_radius_m)
     world = SimWorld(scene, config.camera, depth_rng)
     try:
-        return _loop(config, scene, scene_path, targets, start, world, writer, progress,
-                     odom_rng, wall_start)
+        result = _loop(config, scene, scene_path, targets, start, world, writer, progress,
+                       odom_rng, wall_start)
     finally:
         world.close()
+    result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
+                                                  config.success_radius_m)
+    if writer is not None:
+        writer.add_metadata(EPISODE_METADATA, result.metadata())
+    return result
 
 
 def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[Rect],

@@ -125,3 +125,50 @@ def test_diff_finds_the_first_changed_decision(sim_log: Path, tmp_path: Path,
     text = capsys.readouterr().out
     assert "open-loop replay" in text and "first divergent decision at" in text
     assert "approach_target bed" in text
+
+
+def test_batch_equals_one_by_one(sim_log: Path, tmp_path: Path) -> None:
+    import polars as pl
+
+    from replay.batch import verify_many, verify_one, write_table
+
+    logs = [str(sim_log), str(tmp_path / "missing.mcap"), str(sim_log)]
+    pooled = verify_many(logs, workers=2)
+    assert pooled == [verify_one(p) for p in logs]
+    assert [r.status for r in pooled] == ["identical", "error", "identical"]
+    table = tmp_path / "batch.parquet"
+    write_table(pooled, table)
+    frame = pl.read_parquet(table)
+    assert frame["status"].to_list() == ["identical", "error", "identical"]
+    assert "no such file" in frame["error"][1]
+
+
+def test_resim_without_change_reproduces_the_log(sim_log: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "resim.mcap"
+    assert main(["resim", str(sim_log), "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "original" in text and "resimulated" in text
+    with LogReader(sim_log) as a, LogReader(out) as b:
+        assert [(m.topic, m.log_time_ns, m.data) for m in a.raw_messages()] == [
+            (m.topic, m.log_time_ns, m.data) for m in b.raw_messages()]
+        assert b.metadata()["objnav.episode"] == a.metadata()["objnav.episode"]
+    changed = tmp_path / "resim-bed.mcap"
+    assert main(["resim", str(sim_log), "--set", "target=bed", "-o", str(changed)]) == 0
+    with LogReader(changed) as reader:
+        assert reader.run_metadata() is not None and reader.run_metadata().target == "bed"
+
+
+def test_policy_only_replay_on_logged_detections(sim_log: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    from replay.engine import Nodes
+
+    with LogReader(sim_log) as reader:
+        result = replay_log(reader, nodes=Nodes.POLICY)
+        report = verify(reader, result, Nodes.POLICY)
+    assert report.identical
+    assert {t.topic for t in report.topics} >= {Topic.CMD_VEL, Topic.DECISION}
+    assert Topic.DETECTIONS not in {t.topic for t in report.topics}
+    out = tmp_path / "policy.mcap"
+    assert main(["replay", str(sim_log), "--nodes", "policy", "-o", str(out)]) == 0
+    assert main(["replay", str(out), "--nodes", "policy", "--verify"]) == 0

@@ -1,0 +1,55 @@
+"""Closed-loop resimulation: re-run a sim log's episode — same scene (from the log), start and
+seed — with a changed brain, and compare outcomes."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from recorders.mcap import LogWriter
+from recorders.mcap.writer import LogExistsError
+from recorders.sim.episode import EPISODE_METADATA, EpisodeResult, run_episode
+from replay.engine import Changes, episode_config
+from replay.errors import ReplayError
+from replay.reader import LogReader
+
+
+@dataclass(frozen=True)
+class Outcome:
+    outcome: str
+    time_s: float
+    path_length_m: float
+    spl: float
+
+    @classmethod
+    def from_record(cls, record: dict[str, str]) -> Outcome:
+        return cls(record.get("outcome", "?"), float(record.get("time_s", "nan")),
+                   float(record.get("path_length_m", "nan")), float(record.get("spl", "nan")))
+
+    @classmethod
+    def from_result(cls, result: EpisodeResult) -> Outcome:
+        return cls(result.outcome.value, result.time_s, result.path_length_m, result.spl)
+
+
+def resimulate(source: Path, output: Path, changes: Changes, *,
+               overwrite: bool = False) -> tuple[Outcome | None, Outcome]:
+    with LogReader(source) as reader:
+        config = episode_config(reader, changes)
+        scene = reader.attachment("scene.toml")
+        record = reader.metadata().get(EPISODE_METADATA)
+    if scene is None:
+        raise ReplayError(f"{source}: no scene.toml attachment to resimulate in")
+    original = Outcome.from_record(record) if record else None
+    with tempfile.TemporaryDirectory(prefix="objnav-resim-") as folder:
+        scene_file = Path(folder) / "scene.toml"
+        scene_file.write_bytes(scene)
+        try:
+            writer = LogWriter(output, overwrite=overwrite)
+        except LogExistsError as err:
+            raise ReplayError(str(err)) from None
+        with writer:
+            result = run_episode(config, writer, scene_file=scene_file)
+            writer.add_metadata("objnav.resim", {"source": str(source),
+                                                 "changes": str(changes.describe())})
+    return original, Outcome.from_result(result)
