@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,8 @@ def add_record_sim(sources: Any) -> None:
                      help="episode limit in sim seconds (default 300)")
     sim.add_argument("--width", type=positive_int, default=320)
     sim.add_argument("--height", type=positive_int, default=240)
+    sim.add_argument("--hfov", type=positive_float, default=math.pi / 3, metavar="RAD",
+                     help="horizontal field of view (default pi/3, the paper's Kinect)")
     sim.add_argument("--camera-rate", type=positive_float, default=5.0, metavar="HZ")
     sim.add_argument("--control-rate", type=positive_float, default=10.0, metavar="HZ")
     sim.add_argument("--depth-noise", action="store_true", help="Kinect-like depth noise")
@@ -46,7 +49,8 @@ def episode_config(args: argparse.Namespace) -> Any:
     from recorders.sim.errors import SimError
 
     try:
-        camera = CameraConfig(width=args.width, height=args.height, depth_noise=args.depth_noise)
+        camera = CameraConfig(width=args.width, height=args.height, hfov_rad=args.hfov,
+                              depth_noise=args.depth_noise)
     except ValueError as err:
         raise SimError(str(err)) from None
     oracle = (OracleConfig(miss_rate=0.1, box_jitter_px=2.0, confusion_rate=0.1)
