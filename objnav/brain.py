@@ -121,7 +121,8 @@ class Brain:
         action = self.policy.act(Observation(
             stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
-            intrinsics=self._intrinsics))
+            intrinsics=self._intrinsics,
+            positions=tuple(self._floor_position(d, odom) for d in self._detections)))
         outputs: list[Output] = []
         saved = self._save_on_turn(odom)
         if saved is not None:
@@ -130,6 +131,19 @@ class Brain:
             outputs.append((Topic.DECISION, c.decision_to_msg(action.decision), log_time_ns))
         outputs.append((Topic.CMD_VEL, c.twist_to_msg(action.velocity), log_time_ns))
         return outputs
+
+    def _floor_position(self, detection: c.Detection,
+                        odom: c.Odometry) -> tuple[float, float] | None:
+        """The detection's centre projected on the floor plane, in the odometry frame."""
+        if detection.position is None:
+            return None
+        x_c, y_c, z_c = detection.position  # optical frame: right, down, forward
+        pitch = self.config.camera_pitch_rad
+        ahead = z_c * math.cos(pitch) - y_c * math.sin(pitch)
+        left = -x_c
+        (ox, oy, _), yaw = odom.pose.position, odom.pose.yaw
+        return (ox + ahead * math.cos(yaw) - left * math.sin(yaw),
+                oy + ahead * math.sin(yaw) + left * math.cos(yaw))
 
     def _save_on_turn(self, odom: c.Odometry) -> c.CorpusFrame | None:
         window_ns = int(self.config.save_window_s * 1e9)

@@ -17,8 +17,11 @@ from typing import Any
 from objnav.brain import Brain
 from objnav.messages import Role, Topic, topics_with_role
 from objnav.messages.typestore import typestore
-from objnav.policy import Strategy
-from recorders.sim.episode import EpisodeConfig, episode_brain
+from objnav.policy import USES_MODEL, Strategy
+from objnav.semantic.errors import SemanticError
+from objnav.semantic.model import SemanticModel
+from objnav.semantic.paper import load_model
+from recorders.sim.episode import EpisodeConfig, episode_brain, load_model_bytes
 from recorders.sim.errors import SceneError, SimError
 from recorders.sim.scene import parse_scene
 from replay.errors import ReplayError
@@ -46,15 +49,18 @@ class Changes:
 
     strategy: Strategy | None = None
     settings: tuple[tuple[str, str], ...] = ()
+    model: str | None = None  # a model name or file instead of the logged one
 
     @property
     def empty(self) -> bool:
-        return self.strategy is None and not self.settings
+        return self.strategy is None and not self.settings and self.model is None
 
     def describe(self) -> dict[str, str]:
         described = {key: value for key, value in self.settings}
         if self.strategy is not None:
             described["strategy"] = self.strategy.value
+        if self.model is not None:
+            described["model"] = self.model
         return described
 
 
@@ -134,7 +140,7 @@ def rebuild_brain(reader: LogReader, changes: Changes | None = None,
                   nodes: Nodes = Nodes.ALL) -> tuple[Brain, EpisodeConfig]:
     config = episode_config(reader, changes)
     if nodes is Nodes.POLICY:
-        return episode_brain(config, None), config
+        return episode_brain(config, None, replay_model(reader, config, changes)), config
     scene_text = reader.attachment("scene.toml")
     if scene_text is None:
         raise ReplayError(f"{reader.path}: no scene.toml attachment (the oracle detector needs "
@@ -144,7 +150,27 @@ def rebuild_brain(reader: LogReader, changes: Changes | None = None,
     except SceneError as err:
         raise ReplayError(str(err)) from None
     classes = {i + 1: cls for i, (_, cls) in enumerate(scene.detectables())}
-    return episode_brain(config, classes), config
+    return episode_brain(config, classes, replay_model(reader, config, changes)), config
+
+
+def replay_model(reader: LogReader, config: EpisodeConfig,
+                 changes: Changes | None) -> SemanticModel | None:
+    """The model the replay uses: ``--model`` when given, else the one attached to the log."""
+    if config.strategy not in USES_MODEL:
+        return None
+    if changes is not None and changes.model is not None:
+        try:
+            return load_model(changes.model)
+        except SemanticError as err:
+            raise ReplayError(str(err)) from None
+    data = reader.attachment("semantic_model.json")
+    if data is None:
+        raise ReplayError(f"{reader.path}: no semantic_model.json attachment, and strategy "
+                          f"{config.strategy.value} needs one (give --model)")
+    try:
+        return load_model_bytes(data, f"{reader.path}#semantic_model.json")
+    except (SimError, SemanticError) as err:
+        raise ReplayError(str(err)) from None
 
 
 @dataclass(frozen=True)

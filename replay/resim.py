@@ -4,7 +4,7 @@ seed — with a changed brain, and compare outcomes."""
 from __future__ import annotations
 
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from recorders.mcap import LogWriter
@@ -36,7 +36,10 @@ def resimulate(source: Path, output: Path, changes: Changes, *,
                overwrite: bool = False) -> tuple[Outcome | None, Outcome]:
     with LogReader(source) as reader:
         config = episode_config(reader, changes)
+        if changes.model is not None:
+            config = replace(config, model=changes.model)
         scene = reader.attachment("scene.toml")
+        model = None if changes.model is not None else reader.attachment("semantic_model.json")
         record = reader.metadata().get(EPISODE_METADATA)
     if scene is None:
         raise ReplayError(f"{source}: no scene.toml attachment to resimulate in")
@@ -49,7 +52,7 @@ def resimulate(source: Path, output: Path, changes: Changes, *,
         except LogExistsError as err:
             raise ReplayError(str(err)) from None
         with writer:
-            result = run_episode(config, writer, scene_file=scene_file)
+            result = run_episode(config, writer, scene_file=scene_file, model_data=model)
             writer.add_metadata("objnav.resim", {"source": str(source),
                                                  "changes": str(changes.describe())})
     return original, Outcome.from_result(result)

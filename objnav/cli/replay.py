@@ -30,6 +30,8 @@ def register(commands: Any) -> None:
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                         help="change a setting of the episode configuration, e.g. "
                              "oracle.min_pixels=80 (repeatable)")
+    parser.add_argument("--model", default=None, metavar="MODEL",
+                        help="replay with this semantic model instead of the logged one")
     parser.add_argument("--json", action="store_true", help="print the verification as JSON")
     parser.add_argument("--nodes", choices=["all", "policy"], default="all",
                         help="policy: re-run only the policy, on the logged detections")
@@ -83,7 +85,7 @@ def run_one(args: argparse.Namespace) -> int:
     from replay.errors import ReplayError
     from replay.reader import LogReader
 
-    changes = Changes(args.strategy, parse_settings(args.settings))
+    changes = Changes(args.strategy, parse_settings(args.settings), args.model)
     if args.output is not None and args.output.exists() and not args.force:
         raise ReplayError(f"{args.output}: exists (use --force to overwrite)")
     with LogReader(args.log) as reader:
@@ -136,6 +138,7 @@ def register_resim(commands: Any) -> None:
     parser.add_argument("--force", action="store_true")
     parser.add_argument("--strategy", type=Strategy, choices=list(Strategy), default=None)
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--model", default=None, metavar="MODEL")
     parser.set_defaults(run=run_resim)
 
 
@@ -143,7 +146,7 @@ def run_resim(args: argparse.Namespace) -> int:
     from replay.engine import Changes, parse_settings
     from replay.resim import resimulate
 
-    changes = Changes(args.strategy, parse_settings(args.settings))
+    changes = Changes(args.strategy, parse_settings(args.settings), args.model)
     original, new = resimulate(args.log, args.output, changes, overwrite=args.force)
     rows = [["", "outcome", "time (s)", "path (m)", "SPL"]]
     for name, outcome in (("original", original), ("resimulated", new)):

@@ -7,11 +7,14 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from objnav.messages.convert import Decision, Detection, Intrinsics, Odometry, Velocity
+from objnav.semantic.model import SemanticModel
 
 
 @dataclass(frozen=True)
 class PolicyConfig:
     target: str
+    # The semantic association model (strategies that use a prior); None for the others.
+    model: SemanticModel | None = None
     max_linear_mps: float = 0.26
     max_angular_rps: float = 1.82
     robot_radius_m: float = 0.18
@@ -29,6 +32,8 @@ class Observation:
     frame_stamp_ns: int | None
     front_clearance_m: float  # free depth straight ahead, inf when nothing is seen
     intrinsics: Intrinsics | None
+    # Where each detection is on the floor plane, in the odometry frame (None without depth).
+    positions: tuple[tuple[float, float] | None, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ executes /cmd_vel for one step. Randomness comes from one seed, split per consum
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -24,7 +25,10 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.paths import datasets_dir
 from objnav.perception.oracle import OracleConfig, OracleDetector
-from objnav.policy import PolicyConfig, Strategy, make_policy
+from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
+from objnav.semantic.errors import SemanticError
+from objnav.semantic.model import SemanticModel
+from objnav.semantic.paper import resolve_model
 from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
 from recorders.sim.camera import CameraConfig
 from recorders.sim.errors import SceneError, SimError
@@ -64,6 +68,8 @@ class EpisodeConfig:
     camera_rate_hz: float = 5.0
     success_radius_m: float = 1.0
     min_start_distance_m: float = 3.0
+    # The semantic model (a name from datasets/models or a path), for strategies that use one.
+    model: str = "default"
     camera: CameraConfig = field(default_factory=CameraConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
@@ -189,15 +195,37 @@ def _seeds(seed: int) -> list[np.random.SeedSequence]:
     return list(np.random.SeedSequence(seed).spawn(5))
 
 
-def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None) -> Brain:
+def model_bytes(config: EpisodeConfig) -> bytes | None:
+    """The model file the episode's strategy uses (attached to its log), or None."""
+    if config.strategy not in USES_MODEL:
+        return None
+    try:
+        return resolve_model(config.model).read_bytes()
+    except (SemanticError, OSError) as err:
+        raise SimError(f"model {config.model!r}: {err}") from None
+
+
+def load_model_bytes(data: bytes | None, origin: str) -> SemanticModel | None:
+    if data is None:
+        return None
+    try:
+        return SemanticModel.from_json(json.loads(data.decode("utf-8")), origin)
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise SimError(f"{origin}: not JSON: {err}") from None
+
+
+def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None,
+                  model: SemanticModel | None = None) -> Brain:
     """The brain of an episode, as built live and as rebuilt for replay; without an instance
     table it has no detector and reads /detections (policy-only replay)."""
     detector_seed, policy_seed = _seeds(config.seed)[3:]
     detector = None if instance_classes is None else OracleDetector(
         instance_classes, config.oracle,
         seed=int(np.random.default_rng(detector_seed).integers(2**31)))
+    if config.strategy in USES_MODEL and model is None:
+        raise SimError(f"strategy {config.strategy.value} needs a semantic model")
     policy = make_policy(config.strategy, PolicyConfig(
-        target=config.target, max_linear_mps=config.robot.max_linear_mps,
+        target=config.target, model=model, max_linear_mps=config.robot.max_linear_mps,
         max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
         np.random.default_rng(policy_seed))
     return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
@@ -224,9 +252,9 @@ class _Stages:
 
 def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
                 progress: Callable[[float], None] | None = None,
-                scene_file: Path | None = None) -> EpisodeResult:
-    """Run (and record, given a writer) one episode; ``scene_file`` overrides ``config.scene``
-    (resimulation uses the scene attached to the log)."""
+                scene_file: Path | None = None, model_data: bytes | None = None) -> EpisodeResult:
+    """Run (and record, given a writer) one episode; ``scene_file`` and ``model_data`` override
+    ``config.scene`` and ``config.model`` (resimulation uses what the log carries)."""
     wall_start = time.perf_counter()
     scene_path = scene_file or resolve_scene(config.scene)
     scene = load_scene(scene_path)
@@ -239,7 +267,7 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
     world = SimWorld(scene, config.camera, depth_rng)
     try:
         result = _loop(config, scene, scene_path, targets, start, world, writer, progress,
-                       odom_rng, wall_start)
+                       odom_rng, wall_start, model_data)
     finally:
         world.close()
     result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
@@ -252,10 +280,12 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
 def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[Rect],
           start: PlanarPose, world: SimWorld, writer: LogWriter | None,
           progress: Callable[[float], None] | None, odom_rng: np.random.Generator,
-          wall_start: float) -> EpisodeResult:
+          wall_start: float, model_data: bytes | None) -> EpisodeResult:
     classes = instance_table(world.instances)
     target_ids = {i for i, cls in classes.items() if cls == config.target}
-    brain = episode_brain(config, classes)
+    if model_data is None or config.strategy not in USES_MODEL:
+        model_data = model_bytes(config)
+    brain = episode_brain(config, classes, load_model_bytes(model_data, config.model))
     robot = Robot(config.robot, start, scene.obstacles(), odom_rng)
     intrinsics = config.camera.intrinsics
     stages = _Stages()
@@ -272,9 +302,15 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
                                  scene_path.read_bytes()))
         writer.attach(Attachment(AttachmentKind.CONFIG.file_name, AttachmentKind.CONFIG.media_type,
                                  config.to_json().encode()))
+        model_hash = ""
+        if model_data is not None:
+            writer.attach(Attachment(AttachmentKind.SEMANTIC_MODEL.file_name,
+                                     AttachmentKind.SEMANTIC_MODEL.media_type, model_data))
+            model_hash = hashlib.sha256(model_data).hexdigest()
         writer.add_run_metadata(RunMetadata(
             seed=config.seed, target=config.target, strategy=config.strategy.value, source="sim",
-            scene=scene.name, extra={"start": f"{start.x:.3f} {start.y:.3f} {start.yaw:.4f}"}))
+            scene=scene.name, model_hash=model_hash,
+            extra={"start": f"{start.x:.3f} {start.y:.3f} {start.yaw:.4f}"}))
 
     dt = 1.0 / config.control_rate_hz
     camera_every = round(config.control_rate_hz / config.camera_rate_hz)

@@ -66,7 +66,9 @@ class SimWorld:
         self._parked: set[int] = set()
         self._build()
         self._prepare_culling()
-        self._lut = np.zeros(max(self._body_instance, default=0) + 2, dtype=np.uint16)
+        # Instance id by body id + 1 (segmentation says -1 for no body); every body has an
+        # entry, 0 for walls and floors.
+        self._lut = np.zeros(max(self._footprints, default=0) + 2, dtype=np.uint16)
         for body, instance in self._body_instance.items():
             self._lut[body + 1] = instance
         self._projection = pybullet.computeProjectionMatrixFOV(
@@ -248,7 +250,7 @@ class SimWorld:
         depth_mm = depth_to_millimetres(depth, near, far)
         seg = np.reshape(np.asarray(segmentation, dtype=np.int64), shape)
         body_ids = np.where(seg >= 0, seg & ((1 << 24) - 1), -1)
-        instances = self._lut[np.clip(body_ids + 1, 0, len(self._lut) - 1)]
+        instances = self._lut[body_ids + 1]
         return Frame(rgb, depth_mm, instances)
 
     # --- life cycle ---------------------------------------------------------------------------

@@ -118,13 +118,16 @@ def test_diff_finds_the_first_changed_decision(sim_log: Path, tmp_path: Path,
     unchanged = json.loads(capsys.readouterr().out)
     assert unchanged["decisions"]["changed"] == 0 and unchanged["first_divergence_ns"] is None
     assert unchanged["open_loop"] is True
-    other = tmp_path / "bed.mcap"
-    assert main(["replay", str(sim_log), "--set", "target=bed", "-o", str(other)]) == 0
+    other = tmp_path / "semantic.mcap"
+    assert main(["replay", str(sim_log), "--strategy", "semantic", "--model", "default",
+                 "-o", str(other)]) == 0
     capsys.readouterr()
+    assert main(["diff", str(sim_log), str(other), "--json"]) == 0
+    changed = json.loads(capsys.readouterr().out)
+    assert changed["decisions"]["changed"] > 0 and changed["first_divergence_ns"] is not None
     assert main(["diff", str(sim_log), str(other)]) == 0
     text = capsys.readouterr().out
     assert "open-loop replay" in text and "first divergent decision at" in text
-    assert "approach_target bed" in text
 
 
 def test_batch_equals_one_by_one(sim_log: Path, tmp_path: Path) -> None:

@@ -72,6 +72,10 @@ def test_instance_masks_agree_with_detections(tmp_path: Path) -> None:
         frame = world.render(1.2, 2.0, 0.0)
         classes = instance_table(world.instances)
     assert classes == {1: "dining table", 2: "cup"}
+    # Walls and floor are background: the top rows show the far wall, the edges the side walls.
+    assert np.all(frame.instances[:10] == 0)
+    assert np.all(frame.instances[:, :10] == 0) and np.all(frame.instances[:, -10:] == 0)
+    assert 0 < np.count_nonzero(frame.instances) < frame.instances.size // 2
     detections = OracleDetector(classes).detect(CameraFrame(
         0, camera.intrinsics, frame.rgb, frame.depth_mm, frame.instances))
     by_class = {d.class_name: d for d in detections}
