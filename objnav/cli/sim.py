@@ -24,6 +24,9 @@ def add_record_sim(sources: Any) -> None:
                      help="a scene name from datasets/scenes or a path to a .toml (default apartment)")
     sim.add_argument("--target", default="cup", help="COCO class to find (default cup)")
     sim.add_argument("--strategy", type=Strategy, choices=list(Strategy), default=Strategy.RANDOM)
+    sim.add_argument("--model", default="default", metavar="MODEL",
+                     help="semantic model for the semantic strategy: a name from datasets/models "
+                          "(default, paper-office, paper-kitchen) or a file")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--max-time", type=positive_float, default=300.0, metavar="S",
                      help="episode limit in sim seconds (default 300)")
@@ -56,7 +59,7 @@ def episode_config(args: argparse.Namespace) -> Any:
     oracle = (OracleConfig(miss_rate=0.1, box_jitter_px=2.0, confusion_rate=0.1)
               if args.detector_noise else OracleConfig())
     return EpisodeConfig(scene=args.scene, target=args.target, strategy=args.strategy,
-                         seed=args.seed, max_time_s=args.max_time,
+                         seed=args.seed, max_time_s=args.max_time, model=args.model,
                          control_rate_hz=args.control_rate, camera_rate_hz=args.camera_rate,
                          camera=camera, oracle=oracle)
 
@@ -68,13 +71,14 @@ def record_episode(config: Any, output: Path, force: bool, png: Path | None) -> 
     from tqdm import tqdm
 
     from recorders.mcap import LogWriter
-    from recorders.sim.episode import resolve_scene, target_footprints
+    from recorders.sim.episode import model_bytes, resolve_scene, target_footprints
     from recorders.sim.plot import plot_episode
     from recorders.sim.scene import load_scene
 
-    # Fail on a bad scene or target before LOG is created.
+    # Fail on a bad scene, target or model before LOG is created.
     scene = load_scene(resolve_scene(config.scene))
     target_footprints(scene, config.target)
+    model_bytes(config)
     started = time.perf_counter()
     bar = tqdm(total=config.max_time_s, unit="sim s", desc=f"{config.target} seed {config.seed}",
                leave=False, disable=None, bar_format="{desc}: {n:.1f}/{total:.0f} sim s {bar} {postfix}")

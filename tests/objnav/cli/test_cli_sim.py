@@ -60,3 +60,19 @@ def test_scene_render(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> Non
     code, _, err = run(capsys, "scene", "render", "apartment", "--at", "3.2", "7.6", "0",
                        "-o", rgb)
     assert_one_line_error(code, err, str(rgb), "exists")
+
+
+def test_record_sim_semantic_attaches_the_model(capsys: pytest.CaptureFixture[str],
+                                                tmp_path: Path) -> None:
+    log = tmp_path / "semantic.mcap"
+    code, out, _ = run(capsys, "record", "sim", "--strategy", "semantic", "--model", "default",
+                       "--max-time", "4", "--width", "96", "--height", "72", "-o", log)
+    assert code == 0
+    code, out, _ = run(capsys, "info", log)
+    assert "semantic_model.json" in out and "strategy         semantic" in out
+    code, out, _ = run(capsys, "replay", log, "--verify")
+    assert code == 0 and "identical" in out
+    code, _, err = run(capsys, "record", "sim", "--strategy", "semantic", "--model", "nope",
+                       "-o", tmp_path / "x.mcap")
+    assert_one_line_error(code, err, "nope: no such model")
+    assert not (tmp_path / "x.mcap").exists()
