@@ -1,0 +1,73 @@
+"""The decision node: most related object first, turn around on arrival, switch to better."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from objnav.messages import convert as c
+from objnav.policy import PolicyConfig, Strategy, make_policy
+from objnav.policy.base import Observation
+from objnav.semantic.paper import load_model
+
+K = c.Intrinsics.from_horizontal_fov(64, 48, math.pi / 3)
+
+
+def observe(t: float, x: float, y: float, yaw: float,
+            seen: list[tuple[str, int, tuple[float, float]]]) -> Observation:
+    detections = tuple(c.Detection(name, 1.0, (0.0, 0.0, 4.0, 4.0), str(i), (0.0, 0.0, 2.0), 50)
+                       for name, i, _ in seen)
+    return Observation(int(t * 1e9), c.Odometry(int(t * 1e9), c.Pose.from_xy_yaw(x, y, yaw)),
+                       detections, int(t * 1e9), math.inf, K,
+                       tuple(where for _, _, where in seen))
+
+
+def policy(target: str = "cup") -> object:
+    return make_policy(Strategy.SEMANTIC, PolicyConfig(target=target, model=load_model(
+        "paper-office")), np.random.default_rng(0))
+
+
+def test_heads_for_the_most_related_object() -> None:
+    p = policy()
+    # paper-office: cup -> book 1.0, potted plant 0.722, mouse 0.096
+    action = p.act(observe(0, 0, 0, 0, [("mouse", 1, (2.0, 0.0)), ("book", 2, (2.0, 2.0)),
+                                        ("potted plant", 3, (3.0, -1.0))]))
+    assert action.decision is not None
+    assert action.decision.mode is c.DecisionMode.APPROACH_RELATED
+    assert action.decision.chosen_class == "book"
+    assert [cand.class_name for cand in action.decision.candidates][:2] == ["book", "potted plant"]
+    assert action.decision.goal is not None and action.decision.goal.position[:2] == (2.0, 2.0)
+    assert action.velocity.angular > 0  # the book is to the left
+
+
+def test_arrival_turns_around_then_moves_on() -> None:
+    p = policy()
+    p.act(observe(0, 0, 0, 0, [("book", 2, (1.0, 0.0)), ("potted plant", 3, (4.0, 0.0))]))
+    arrived = p.act(observe(1, 0.5, 0, 0, []))
+    assert arrived.decision is not None and arrived.decision.mode is c.DecisionMode.LOOK_AROUND
+    assert arrived.velocity.linear == 0 and arrived.velocity.angular > 0
+    yaw, t, action = 0.0, 1.0, arrived
+    while action.velocity.linear == 0 and t < 20:
+        t += 0.1
+        yaw += 0.12
+        action = p.act(observe(t, 0.5, 0, yaw, []))
+    assert action.decision is not None and action.decision.chosen_class == "potted plant"
+
+
+def test_switches_when_a_much_better_object_appears() -> None:
+    p = policy()
+    first = p.act(observe(0, 0, 0, 0, [("mouse", 1, (3.0, 0.0))]))
+    assert first.decision is None or first.decision.mode is c.DecisionMode.RANDOM  # mouse: 0.096
+    second = p.act(observe(0.1, 0, 0, 0, [("chair", 4, (3.0, 0.0))]))
+    assert second.decision is not None and second.decision.chosen_class == "chair"
+    third = p.act(observe(0.2, 0.1, 0, 0, [("book", 5, (3.0, 1.0))]))
+    assert third.decision is not None and third.decision.chosen_class == "book"
+    assert "switch to book" in third.decision.reason
+
+
+def test_target_in_view_wins() -> None:
+    p = policy()
+    action = p.act(observe(0, 0, 0, 0, [("book", 2, (2.0, 2.0)), ("cup", 7, (3.0, 0.0))]))
+    assert action.decision is not None and action.decision.mode is c.DecisionMode.APPROACH_TARGET
+    assert action.decision.chosen_class == "cup"
