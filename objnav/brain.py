@@ -38,6 +38,42 @@ class BrainConfig:
     save_window_s: float = 5.0
 
 
+# Headings (rad, left positive) whose free distance the brain measures, within the camera's view.
+PROFILE_HEADINGS = tuple(float(h) for h in np.linspace(-0.4, 0.4, 9))
+
+
+def clearance_profile(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
+                      config: BrainConfig) -> tuple[tuple[float, float], ...]:
+    """(heading, free distance) for each of PROFILE_HEADINGS: how far the robot could drive in
+    that direction before its footprint meets a depth point in its height band (inf: none)."""
+    ahead, left = _obstacle_points(depth_mm, intrinsics, config)
+    corridor = config.robot_radius_m + 0.05
+    profile = []
+    for heading in PROFILE_HEADINGS:
+        along = ahead * math.cos(heading) + left * math.sin(heading)
+        across = -ahead * math.sin(heading) + left * math.cos(heading)
+        hit = (np.abs(across) < corridor) & (along > 0)
+        profile.append((heading, float(along[hit].min()) if np.any(hit) else math.inf))
+    return tuple(profile)
+
+
+def _obstacle_points(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
+                     config: BrainConfig) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Depth points in the robot's height band, on the floor plane: (ahead, left) in metres."""
+    depth = depth_mm[::CLEARANCE_STRIDE, ::CLEARANCE_STRIDE].astype(np.float64) / 1000.0
+    rows, cols = depth.shape
+    v = (np.arange(rows) * CLEARANCE_STRIDE)[:, None]
+    u = (np.arange(cols) * CLEARANCE_STRIDE)[None, :]
+    y_c = (v - intrinsics.cy) * depth / intrinsics.fy
+    lateral = (u - intrinsics.cx) * depth / intrinsics.fx
+    cos_p, sin_p = math.cos(config.camera_pitch_rad), math.sin(config.camera_pitch_rad)
+    ahead = depth * cos_p - y_c * sin_p
+    height = config.camera_height_m - (y_c * cos_p + depth * sin_p)
+    solid = ((depth > 0) & (height > config.obstacle_min_height_m)
+             & (height < config.obstacle_max_height_m))
+    return ahead[solid], -(np.broadcast_to(lateral, depth.shape)[solid])
+
+
 def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
                     config: BrainConfig) -> float:
     """Distance (m) to the nearest depth point in the robot's path; inf when none."""
@@ -69,6 +105,7 @@ class Brain:
         self._detections: tuple[c.Detection, ...] = ()
         self._frame_stamp: int | None = None
         self._clearance = math.inf
+        self._profile: tuple[tuple[float, float], ...] = ()
         self._headings: list[tuple[int, float]] = []
 
     def on_message(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
@@ -77,8 +114,9 @@ class Brain:
             return []
         if self.detector is None:
             if topic == Topic.DEPTH_IMAGE and self._intrinsics is not None:
-                self._clearance = front_clearance(c.image_from_msg(message), self._intrinsics,
-                                                  self.config)
+                depth = c.image_from_msg(message)
+                self._clearance = front_clearance(depth, self._intrinsics, self.config)
+                self._profile = clearance_profile(depth, self._intrinsics, self.config)
             elif topic == Topic.DETECTIONS:
                 self._detections = tuple(c.detections_from_msg(message))
                 self._frame_stamp = c.time_from_msg(message.header.stamp)
@@ -112,6 +150,7 @@ class Brain:
         self._detections = tuple(self.detector.detect(frame))
         self._frame_stamp = stamp
         self._clearance = front_clearance(frame.depth_mm, frame.intrinsics, self.config)
+        self._profile = clearance_profile(frame.depth_mm, frame.intrinsics, self.config)
         frame_id = str(parts[Topic.COLOR_IMAGE].header.frame_id)
         return [(Topic.DETECTIONS, c.detections_to_msg(list(self._detections), stamp, frame_id),
                  log_time_ns)]
@@ -121,7 +160,7 @@ class Brain:
         action = self.policy.act(Observation(
             stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
-            intrinsics=self._intrinsics,
+            intrinsics=self._intrinsics, clearance_profile=self._profile,
             positions=tuple(self._floor_position(d, odom) for d in self._detections)))
         outputs: list[Output] = []
         saved = self._save_on_turn(odom)

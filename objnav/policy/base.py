@@ -34,6 +34,8 @@ class Observation:
     intrinsics: Intrinsics | None
     # Where each detection is on the floor plane, in the odometry frame (None without depth).
     positions: tuple[tuple[float, float] | None, ...] = ()
+    # (heading, free distance) across the view: where the robot could drive (see the brain).
+    clearance_profile: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -60,13 +62,40 @@ def best_of_class(detections: tuple[Detection, ...], name: str) -> Detection | N
     return max(matching, key=lambda d: (d.pixels, d.instance_id), default=None)
 
 
+def steer(bearing: float, distance: float, observation: Observation,
+          config: PolicyConfig) -> Velocity:
+    """Toward a goal at ``bearing`` (rad, left positive) and ``distance``: straight at it when the
+    way is free, else through the free heading nearest to it (how doorways are passed); in place
+    when the goal is outside the view or nothing ahead is free."""
+    limit = config.max_angular_rps
+    profile = observation.clearance_profile
+    if not profile:  # no depth yet
+        room = observation.front_clearance_m
+        linear = config.max_linear_mps if abs(bearing) < 0.35 and room > config.stop_distance_m else 0.0
+        return Velocity(linear, max(-limit, min(limit, 2.0 * bearing)))
+    widest = max(abs(h) for h, _ in profile)
+    if abs(bearing) > widest + 0.1:  # look toward it first
+        return Velocity(0.0, math.copysign(limit * 0.8, bearing))
+    needed = max(config.stop_distance_m + 0.05, min(distance - 0.3, 1.0))
+    free = [h for h, d in profile if d >= needed]
+    if not free:
+        return Velocity(0.0, math.copysign(limit * 0.6, bearing if bearing else 1.0))
+    heading = min(free, key=lambda h: (abs(h - bearing), h))
+    nearest = min(profile, key=lambda p: abs(p[0] - bearing))
+    if nearest[0] in free and abs(nearest[0] - bearing) < 0.06:
+        heading = bearing  # the way to the goal itself is free
+    angular = max(-limit, min(limit, 2.0 * heading))
+    ahead_free = min(profile, key=lambda p: abs(p[0]))[1] > config.stop_distance_m
+    linear = config.max_linear_mps if abs(heading) < 0.35 and ahead_free else 0.0
+    return Velocity(linear, angular)
+
+
 def approach(detection: Detection, observation: Observation, config: PolicyConfig) -> Velocity:
-    """Steer toward a detection; drive while it is roughly ahead and there is room."""
+    """Steer toward a detection in view; stop when it is close."""
     if observation.intrinsics is None:
         return Velocity()
     bearing = bearing_of(detection, observation.intrinsics)
-    angular = max(-config.max_angular_rps, min(config.max_angular_rps, 2.0 * bearing))
     distance = detection.position[2] if detection.position else math.inf
-    room = min(observation.front_clearance_m, distance)
-    linear = config.max_linear_mps if abs(bearing) < 0.35 and room > config.stop_distance_m else 0.0
-    return Velocity(linear, angular)
+    if distance <= config.stop_distance_m:
+        return Velocity(0.0, max(-config.max_angular_rps, min(config.max_angular_rps, 2.0 * bearing)))
+    return steer(bearing, distance, observation, config)

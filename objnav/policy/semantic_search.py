@@ -16,7 +16,7 @@ from enum import Enum
 import numpy as np
 
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
-from objnav.policy.base import Action, Observation, PolicyConfig, approach, best_of_class
+from objnav.policy.base import Action, Observation, PolicyConfig, approach, best_of_class, steer
 from objnav.policy.random_search import RandomSearch
 
 # An object seen again within this distance of a remembered one of its class is the same.
@@ -123,13 +123,8 @@ class SemanticSearch:
 
     def _drive_to(self, observation: Observation, x: float, y: float) -> Velocity:
         ox, oy = observation.odom.pose.position[:2]
-        error = _wrap(math.atan2(y - oy, x - ox) - observation.odom.pose.yaw)
-        turn = max(-self.config.max_angular_rps, min(self.config.max_angular_rps, 2.0 * error))
-        clear = observation.front_clearance_m > self.config.stop_distance_m
-        forward = self.config.max_linear_mps if abs(error) < 0.4 and clear else 0.0
-        if not clear and abs(error) < 0.4:
-            turn = self.config.max_angular_rps * (1 if error >= 0 else -1)  # slide past
-        return Velocity(forward, turn)
+        bearing = _wrap(math.atan2(y - oy, x - ox) - observation.odom.pose.yaw)
+        return steer(bearing, math.hypot(x - ox, y - oy), observation, self.config)
 
     def _stuck(self, observation: Observation, distance: float) -> bool:
         if self._progress is None or distance < self._progress[1] - 0.2:
