@@ -76,19 +76,9 @@ def _obstacle_points(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
 
 def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
                     config: BrainConfig) -> float:
-    """Distance (m) to the nearest depth point in the robot's path; inf when none."""
-    depth = depth_mm[::CLEARANCE_STRIDE, ::CLEARANCE_STRIDE].astype(np.float64) / 1000.0
-    rows, cols = depth.shape
-    v = (np.arange(rows) * CLEARANCE_STRIDE)[:, None]
-    u = (np.arange(cols) * CLEARANCE_STRIDE)[None, :]
-    # Camera frame: x right, y down, z along the optical axis, tilted down by the pitch.
-    y_c = (v - intrinsics.cy) * depth / intrinsics.fy
-    lateral = (u - intrinsics.cx) * depth / intrinsics.fx
-    cos_p, sin_p = math.cos(config.camera_pitch_rad), math.sin(config.camera_pitch_rad)
-    ahead = depth * cos_p - y_c * sin_p
-    height = config.camera_height_m - (y_c * cos_p + depth * sin_p)
-    in_path = ((depth > 0) & (np.abs(lateral) < config.robot_radius_m + 0.05)
-               & (height > config.obstacle_min_height_m) & (height < config.obstacle_max_height_m))
+    """Distance (m) to the nearest depth point in the robot's path straight ahead; inf when none."""
+    ahead, left = _obstacle_points(depth_mm, intrinsics, config)
+    in_path = (np.abs(left) < config.robot_radius_m + 0.05) & (ahead > 0)
     return float(ahead[in_path].min()) if np.any(in_path) else math.inf
 
 
