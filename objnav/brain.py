@@ -96,6 +96,7 @@ class Brain:
         self._frame_stamp: int | None = None
         self._clearance = math.inf
         self._profile: tuple[tuple[float, float], ...] = ()
+        self._points: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self._headings: list[tuple[int, float]] = []
 
     def on_message(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
@@ -107,6 +108,7 @@ class Brain:
                 depth = c.image_from_msg(message)
                 self._clearance = front_clearance(depth, self._intrinsics, self.config)
                 self._profile = clearance_profile(depth, self._intrinsics, self.config)
+                self._points = _obstacle_points(depth, self._intrinsics, self.config)
             elif topic == Topic.DETECTIONS:
                 self._detections = tuple(c.detections_from_msg(message))
                 self._frame_stamp = c.time_from_msg(message.header.stamp)
@@ -141,6 +143,7 @@ class Brain:
         self._frame_stamp = stamp
         self._clearance = front_clearance(frame.depth_mm, frame.intrinsics, self.config)
         self._profile = clearance_profile(frame.depth_mm, frame.intrinsics, self.config)
+        self._points = _obstacle_points(frame.depth_mm, frame.intrinsics, self.config)
         frame_id = str(parts[Topic.COLOR_IMAGE].header.frame_id)
         return [(Topic.DETECTIONS, c.detections_to_msg(list(self._detections), stamp, frame_id),
                  log_time_ns)]
@@ -151,6 +154,7 @@ class Brain:
             stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
             intrinsics=self._intrinsics, clearance_profile=self._profile,
+            obstacles=self._take_points(odom),
             positions=tuple(self._floor_position(d, odom) for d in self._detections)))
         outputs: list[Output] = []
         saved = self._save_on_turn(odom)
@@ -160,6 +164,16 @@ class Brain:
             outputs.append((Topic.DECISION, c.decision_to_msg(action.decision), log_time_ns))
         outputs.append((Topic.CMD_VEL, c.twist_to_msg(action.velocity), log_time_ns))
         return outputs
+
+    def _take_points(self, odom: c.Odometry) -> npt.NDArray[np.float64] | None:
+        """The newest frame's obstacle points in the odometry frame, once per frame."""
+        if self._points is None:
+            return None
+        ahead, left = self._points
+        self._points = None
+        (ox, oy, _), yaw = odom.pose.position, odom.pose.yaw
+        cos, sin = math.cos(yaw), math.sin(yaw)
+        return np.column_stack([ox + ahead * cos - left * sin, oy + ahead * sin + left * cos])
 
     def _floor_position(self, detection: c.Detection,
                         odom: c.Odometry) -> tuple[float, float] | None:

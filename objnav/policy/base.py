@@ -6,6 +6,9 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from objnav.messages.convert import Decision, Detection, Intrinsics, Odometry, Velocity
 from objnav.semantic.model import SemanticModel
 
@@ -36,6 +39,9 @@ class Observation:
     positions: tuple[tuple[float, float] | None, ...] = ()
     # (heading, free distance) across the view: where the robot could drive (see the brain).
     clearance_profile: tuple[tuple[float, float], ...] = ()
+    # Depth points in the robot's height band from a frame new at this step, (N, 2) in the
+    # odometry frame; None when no new frame arrived since the last step.
+    obstacles: npt.NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,16 @@ from enum import Enum
 import numpy as np
 
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
+from objnav.planning import FastMarchingPlanner, ObstacleGrid, PlanStatus
 from objnav.policy.base import Action, Observation, PolicyConfig, approach, best_of_class, steer
 from objnav.policy.random_search import RandomSearch
 
 # An object seen again within this distance of a remembered one of its class is the same.
 SAME_OBJECT_M = 0.6
-STUCK_NS = 3_000_000_000
+STUCK_NS = 6_000_000_000
+REPLAN_NS = 500_000_000
+BLOCKED_NS = 2_000_000_000
+BACK_OFF_NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,13 @@ class SemanticSearch:
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._sequence = 0
+        self._grid = ObstacleGrid()
+        self._planner = FastMarchingPlanner(self._grid, config.robot_radius_m + 0.02)
+        self._waypoint: tuple[float, float] | None = None
+        self._planned_at = 0
+        self._planned_for: tuple[float, float] | None = None
+        self._moving_since: tuple[int, float, float] | None = None
+        self._backing_until: int | None = None
 
     @property
     def name(self) -> str:
@@ -122,8 +133,18 @@ class SemanticSearch:
         return decision
 
     def _drive_to(self, observation: Observation, x: float, y: float) -> Velocity:
+        """Along the fast-marching path over the obstacles seen so far (replanned every
+        REPLAN_NS or when the waypoint is reached), steering round what is in view."""
         ox, oy = observation.odom.pose.position[:2]
-        bearing = _wrap(math.atan2(y - oy, x - ox) - observation.odom.pose.yaw)
+        due = (self._waypoint is None or observation.stamp_ns - self._planned_at >= REPLAN_NS
+               or math.hypot(self._waypoint[0] - ox, self._waypoint[1] - oy) < 0.2
+               or self._planned_for != (x, y))
+        if due:
+            plan = self._planner.plan((ox, oy), (x, y), self.weights.arrive_m * 0.8)
+            self._waypoint = plan.waypoint if plan.status is not PlanStatus.UNREACHABLE else (x, y)
+            self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
+        wx, wy = self._waypoint if self._waypoint is not None else (x, y)
+        bearing = _wrap(math.atan2(wy - oy, wx - ox) - observation.odom.pose.yaw)
         return steer(bearing, math.hypot(x - ox, y - oy), observation, self.config)
 
     def _stuck(self, observation: Observation, distance: float) -> bool:
@@ -134,9 +155,41 @@ class SemanticSearch:
 
     def act(self, observation: Observation) -> Action:
         self._remember(observation)
+        if observation.obstacles is not None:
+            self._grid.add(observation.obstacles)
+        action = self._decide_action(observation)
+        return self._unstick(observation, action)
+
+    def _unstick(self, observation: Observation, action: Action) -> Action:
+        """Back off when forward commands have not moved the robot for a while (a door jamb
+        or table corner beside the robot, out of the camera's view)."""
+        x, y = observation.odom.pose.position[:2]
+        if self._backing_until is not None:
+            if observation.stamp_ns < self._backing_until:
+                return Action(Velocity(-0.15, 0.8), action.decision)
+            self._backing_until = None
+            self._waypoint = None  # replan from where the robot ended up
+        if action.velocity.linear <= 0:
+            self._moving_since = None
+            return action
+        if self._moving_since is None or math.hypot(x - self._moving_since[1],
+                                                    y - self._moving_since[2]) > 0.05:
+            self._moving_since = (observation.stamp_ns, x, y)
+        elif observation.stamp_ns - self._moving_since[0] > BLOCKED_NS:
+            self._moving_since = None
+            self._backing_until = observation.stamp_ns + BACK_OFF_NS
+            return Action(Velocity(-0.15, 0.8), action.decision)
+        return action
+
+    def _decide_action(self, observation: Observation) -> Action:
         ox, oy = observation.odom.pose.position[:2]
         candidates = self._candidates(ox, oy)
         target = best_of_class(observation.detections, self.config.target)
+        remembered_target = next((m for _, m, _ in candidates
+                                  if m.class_name == self.config.target), None)
+        if target is None and remembered_target is not None and self._phase is _Phase.TARGET:
+            # Seen before and out of view now (turned away, hidden by a chair): keep going.
+            return Action(self._drive_to(observation, remembered_target.x, remembered_target.y))
         if target is not None:  # in view: the paper's first rule
             decision = None
             if self._phase is not _Phase.TARGET:
@@ -146,6 +199,10 @@ class SemanticSearch:
                 self._goal_score = 1.0
                 decision = self._decide(observation, DecisionMode.APPROACH_TARGET,
                                         "target in view", candidates)
+            remembered = next((m for _, m, _ in candidates if m.class_name == self.config.target),
+                              None)
+            if remembered is not None and target.position is not None and target.position[2] > 1.0:
+                return Action(self._drive_to(observation, remembered.x, remembered.y), decision)
             return Action(approach(target, observation, self.config), decision)
         best = candidates[0] if candidates and candidates[0][0] > 0 else None
         if self._phase is _Phase.LOOK:
