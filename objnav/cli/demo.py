@@ -15,14 +15,17 @@ def register(commands: Any) -> None:
 
     parser = commands.add_parser(
         "demo", help="record a simulated episode and report on it",
-        description="Runs one closed-loop episode in the default apartment (target cup, seed "
-                    "0), records it into OUT_DIR/demo-N.mcap (a new N each time, nothing is "
+        description="Runs one closed-loop episode in the default apartment (target cup, the "
+                    "paper's semantic search with the default model, seed 1), records it into "
+                    "OUT_DIR/demo-N.mcap (a new N each time, nothing is "
                     "overwritten), writes the trajectory as OUT_DIR/demo-N.png, and prints the "
                     "outcome, `objnav info` and `objnav log doctor` of the log.")
     parser.add_argument("--out-dir", type=Path, default=Path("runs"), metavar="DIR")
     parser.add_argument("--target", default="cup")
-    parser.add_argument("--strategy", type=Strategy, choices=list(Strategy), default=Strategy.RANDOM)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--strategy", type=Strategy, choices=list(Strategy),
+                        default=Strategy.SEMANTIC)
+    parser.add_argument("--model", default="default", metavar="MODEL")
+    parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--max-time", type=positive_float, default=300.0, metavar="S")
     parser.set_defaults(run=run)
 
@@ -44,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = next_free(args.out_dir, "demo")
     config = EpisodeConfig(target=args.target, strategy=args.strategy, seed=args.seed,
-                           max_time_s=args.max_time)
+                           max_time_s=args.max_time, model=args.model)
     result = record_episode(config, path, force=False, png=None)
     print(f"episode: {config.target} in {config.scene}, strategy {config.strategy.value}, seed "
           f"{config.seed}: {result.summary_line()} ({result.real_time_factor:.1f}x real time)")
