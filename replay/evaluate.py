@@ -1,0 +1,104 @@
+"""Episode metrics from any sim log: success, time, path length, SPL, SoftSPL, distance to goal,
+failure cause, counts of decisions and saved frames — computed from the ground truth in the log
+and its scene, not taken from what the recorder said."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from recorders.sim.episode import EpisodeConfig, target_footprints
+from recorders.sim.errors import SceneError, SimError
+from recorders.sim.metrics import shortest_path_length, spl
+from recorders.sim.reachability import free_space
+from recorders.sim.scene import parse_scene
+from replay.errors import ReplayError
+from replay.reader import LogReader
+
+
+@dataclass(frozen=True)
+class EpisodeMetrics:
+    log: Path
+    target: str
+    success: bool
+    time_s: float
+    path_length_m: float
+    shortest_path_m: float
+    spl: float
+    soft_spl: float
+    distance_to_goal_m: float
+    cause: str
+    target_seen: bool
+    decisions: int
+    saved_frames: int
+
+    def to_json(self) -> dict[str, Any]:
+        def num(v: float) -> float | None:
+            return round(v, 4) if math.isfinite(v) else None
+
+        return {"log": str(self.log), "target": self.target, "success": self.success,
+                "time_s": num(self.time_s), "path_length_m": num(self.path_length_m),
+                "shortest_path_m": num(self.shortest_path_m), "spl": num(self.spl),
+                "soft_spl": num(self.soft_spl), "distance_to_goal_m": num(self.distance_to_goal_m),
+                "failure_cause": self.cause, "target_seen": self.target_seen,
+                "decisions": self.decisions, "saved_frames": self.saved_frames}
+
+
+def evaluate_episode(path: Path) -> EpisodeMetrics:
+    with LogReader(path) as reader:
+        config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
+        if config_text is None or scene_text is None:
+            raise ReplayError(f"{path}: needs config.json and scene.toml attachments (a sim log)")
+        try:
+            config = EpisodeConfig.from_json(config_text.decode("utf-8"))
+            scene = parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml"))
+            targets = target_footprints(scene, config.target)
+        except (SimError, SceneError) as err:
+            raise ReplayError(f"{path}: {err}") from None
+        poses = [c.pose_stamped_from_msg(m.message) for m in reader.messages([Topic.GROUND_TRUTH_POSE])]
+        if not poses:
+            raise ReplayError(f"{path}: no {Topic.GROUND_TRUTH_POSE} (evaluation needs ground truth)")
+        counts = {t.topic: t.count for t in reader.topics()}
+        target_ids = {i + 1 for i, (_, cls) in enumerate(scene.detectables()) if cls == config.target}
+        seen = any(d.class_name == config.target for m in reader.messages([Topic.DETECTIONS])
+                   for d in c.detections_from_msg(m.message))
+        last_mask = None
+        for m in reader.messages([Topic.INSTANCES], poses[-1].stamp_ns - 1_000_000_000):
+            last_mask = c.image_from_msg(m.message)
+    xy = np.array([p.pose.position[:2] for p in poses])
+    travelled = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
+    end_x, end_y = xy[-1]
+    near = min(r.distance_to_point(end_x, end_y) for r in targets) <= config.success_radius_m
+    in_view = last_mask is not None and any(
+        np.count_nonzero(last_mask == i) >= config.oracle.min_pixels for i in target_ids)
+    success = bool(near and in_view)
+    space = free_space(scene, config.robot.radius_m)
+    start_d = shortest_path_length(space, float(xy[0][0]), float(xy[0][1]), targets,
+                                   config.success_radius_m)
+    end_d = shortest_path_length(space, float(end_x), float(end_y), targets,
+                                 config.success_radius_m)
+    soft = 0.0
+    if math.isfinite(start_d) and math.isfinite(end_d) and start_d > 0:
+        progress = max(0.0, 1.0 - end_d / start_d)
+        soft = progress * start_d / max(travelled, start_d)
+    elif start_d == 0:
+        soft = 1.0
+    time_s = (poses[-1].stamp_ns - poses[0].stamp_ns) / 1e9
+    if success:
+        cause = ""
+    elif not seen:
+        cause = "never saw the target"
+    else:
+        cause = "saw the target but did not reach it"
+    recent = xy[[i for i, p in enumerate(poses) if (poses[-1].stamp_ns - p.stamp_ns) / 1e9 <= 30]]
+    if not success and len(recent) > 1 and np.max(np.hypot(*(recent - recent[0]).T)) < 0.2:
+        cause = "stuck"
+    return EpisodeMetrics(path, config.target, success, time_s, travelled, start_d,
+                          spl(success, start_d, travelled), soft, end_d, cause, seen,
+                          counts.get(Topic.DECISION, 0), counts.get(Topic.CORPUS_FRAME, 0))
