@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,23 @@ def register(commands: Any) -> None:
     replay.add_argument("--dir", type=Path, default=None, metavar="DIR")
     replay.set_defaults(run=run_replay)
 
+    from objnav.policy import Strategy
+
+    nav = suites.add_parser(
+        "nav", help="the paper's Table 2: strategies x targets over seeded trials",
+        description="Runs every strategy on every target for --trials seeded random starts "
+                    "(300 s limit, 1 m success), records each episode as a log in --out-dir, "
+                    "evaluates it from the log, and prints a Table-2-style markdown table next "
+                    "to the paper's numbers. Episodes run on --workers processes.")
+    nav.add_argument("--strategies", nargs="+", choices=list(Strategy),
+                     default=[s.value for s in Strategy])
+    nav.add_argument("--targets", nargs="+", default=["cup", "keyboard", "teddy bear", "mouse"])
+    nav.add_argument("--trials", type=positive_int, default=10)
+    nav.add_argument("--max-time", type=positive_float, default=300.0, metavar="S")
+    nav.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1)
+    nav.add_argument("--out-dir", type=Path, default=Path("runs/bench-nav"), metavar="DIR")
+    nav.set_defaults(run=run_nav)
+
 
 def run_log(args: argparse.Namespace) -> int:
     from replay.bench import LogBenchConfig, run_log_bench
@@ -94,3 +112,17 @@ def run_replay(args: argparse.Namespace) -> int:
     result = run_replay_bench(args.sim_seconds, args.logs, args.dir)
     print(result.report())
     return 0 if result.targets_met else 1
+
+
+def run_nav(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from replay.bench_nav import run_nav_bench, table
+
+    total = len(args.strategies) * len(args.targets) * args.trials
+    with tqdm(total=total, unit="episode", leave=False, disable=None) as bar:
+        results = run_nav_bench([str(s) for s in args.strategies], args.targets, args.trials,
+                                args.out_dir, args.workers, args.max_time, bar.update)
+    print(table(results, args.max_time))
+    print(f"\nlogs: {args.out_dir}")
+    return 0
