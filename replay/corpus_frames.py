@@ -28,7 +28,7 @@ def _instance_classes(reader: LogReader) -> dict[int, str]:
         raise ReplayError(f"{reader.path}: no scene.toml attachment, so the logged instance ids "
                           "cannot be re-detected (use the logged detections)")
     scene = parse_scene(text.decode("utf-8"), Path(f"{reader.path}#scene.toml"))
-    return {i + 1: cls for i, (_, cls) in enumerate(scene.detectables())}
+    return scene.instance_classes()
 
 
 def _redetect(reader: LogReader, detector: OracleDetector, stamp_ns: int) -> list[c.Detection]:

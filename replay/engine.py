@@ -149,8 +149,8 @@ def rebuild_brain(reader: LogReader, changes: Changes | None = None,
         scene = parse_scene(scene_text.decode("utf-8"), Path(f"{reader.path}#scene.toml"))
     except SceneError as err:
         raise ReplayError(str(err)) from None
-    classes = {i + 1: cls for i, (_, cls) in enumerate(scene.detectables())}
-    return episode_brain(config, classes, replay_model(reader, config, changes)), config
+    return (episode_brain(config, scene.instance_classes(), replay_model(reader, config, changes)),
+            config)
 
 
 def replay_model(reader: LogReader, config: EpisodeConfig,

@@ -65,7 +65,7 @@ def evaluate_episode(path: Path) -> EpisodeMetrics:
         if not poses:
             raise ReplayError(f"{path}: no {Topic.GROUND_TRUTH_POSE} (evaluation needs ground truth)")
         counts = {t.topic: t.count for t in reader.topics()}
-        target_ids = {i + 1 for i, (_, cls) in enumerate(scene.detectables()) if cls == config.target}
+        target_ids = {i for i, cls in scene.instance_classes().items() if cls == config.target}
         seen = any(d.class_name == config.target for m in reader.messages([Topic.DETECTIONS])
                    for d in c.detections_from_msg(m.message))
         last_mask = None

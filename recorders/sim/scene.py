@@ -144,6 +144,11 @@ class Scene:
         found = [(f.name, c) for f in self.furniture if (c := f.coco_class) is not None]
         return found + [(o.name, o.coco_class) for o in self.objects]
 
+    def instance_classes(self) -> dict[int, str]:
+        """Instance id -> COCO class: ids count detectables from 1 in scene-file order (0 is
+        background), as the simulator labels them, so a log's scene alone gives the table."""
+        return {i + 1: cls for i, (_, cls) in enumerate(self.detectables())}
+
     def walls(self) -> list[Wall]:
         return build_walls(self)
 

@@ -108,3 +108,9 @@ def test_culling_never_changes_a_pixel() -> None:
             a, b = culled.render(x, y, yaw), full.render(x, y, yaw)
             assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth_mm, b.depth_mm)
             assert np.array_equal(a.instances, b.instances)
+
+
+def test_the_scene_gives_the_simulators_instance_table(tmp_path: Path) -> None:
+    scene = load_scene(write(tmp_path, ONE_ROOM))
+    with SimWorld(scene, CameraConfig(width=32, height=24), np.random.default_rng(0)) as world:
+        assert instance_table(world.instances) == scene.instance_classes()
