@@ -13,12 +13,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from objnav.mapping import Mapper, MappingConfig
+from objnav.mapping.grid import MapGrid
 from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.perception.detector import CameraFrame, Detector
 from objnav.policy.base import Observation, Policy
+from objnav.slam import RgbdOdometry, SlamConfig
+from objnav.slam.geometry import Matrix, invert, matrix_from_pose, planar, pose_from_matrix, yaw_of
 
 Output = tuple[str, Any, int]
+
+MAP_FRAME = "map"
+# Odometry kept to meet logged SLAM poses (policy-only replay), by stamp.
+ODOM_HISTORY_NS = 2_000_000_000
 
 # Pixels are sampled on this stride when measuring the free space ahead.
 CLEARANCE_STRIDE = 4
@@ -36,6 +44,10 @@ class BrainConfig:
     # turned by more than this much in total within the window.
     save_turn_rad: float = math.radians(45.0)
     save_window_s: float = 5.0
+    # Visual odometry (None: the wheel odometry is the pose) and the map built on its keyframes
+    # (None: the planner grows its grid from depth points in the odometry frame).
+    slam: SlamConfig | None = None
+    mapping: MappingConfig | None = None
 
 
 # Headings (rad, left positive) whose free distance the brain measures, within the camera's view.
@@ -98,6 +110,17 @@ class Brain:
         self._profile: tuple[tuple[float, float], ...] = ()
         self._points: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
         self._headings: list[tuple[int, float]] = []
+        perceives = detector is not None
+        slam = self.config.slam
+        self._slam = RgbdOdometry(slam) if slam is not None and perceives else None
+        mapping = self.config.mapping
+        self._mapper = Mapper(mapping) if mapping is not None and self._slam is not None else None
+        self._unlocalised: CameraFrame | None = None
+        self._last_odom: c.Odometry | None = None
+        self._odom_history: dict[int, c.Odometry] = {}
+        self._correction: Matrix = np.eye(4)  # map_T_odom
+        self._map: MapGrid | None = None
+        self._pending_pose: c.StampedPose | None = None
 
     def on_message(self, topic: str, message: Any, log_time_ns: int) -> list[Output]:
         if topic == Topic.CAMERA_INFO:
@@ -112,6 +135,10 @@ class Brain:
             elif topic == Topic.DETECTIONS:
                 self._detections = tuple(c.detections_from_msg(message))
                 self._frame_stamp = c.time_from_msg(message.header.stamp)
+            elif topic == Topic.SLAM_POSE:
+                self._adopt_logged_pose(c.pose_stamped_from_msg(message))
+            elif topic == Topic.MAP and self.config.mapping is not None:
+                self._map = MapGrid(c.grid_from_msg(message), self.config.mapping.robot_radius_m)
         elif topic in (Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.INSTANCES):
             return self._on_image(topic, message, log_time_ns)
         if topic == Topic.ODOM:
@@ -144,26 +171,103 @@ class Brain:
         self._clearance = front_clearance(frame.depth_mm, frame.intrinsics, self.config)
         self._profile = clearance_profile(frame.depth_mm, frame.intrinsics, self.config)
         self._points = _obstacle_points(frame.depth_mm, frame.intrinsics, self.config)
+        if self._slam is not None:
+            self._unlocalised = frame  # localised with the odometry of its own stamp
         frame_id = str(parts[Topic.COLOR_IMAGE].header.frame_id)
         return [(Topic.DETECTIONS, c.detections_to_msg(list(self._detections), stamp, frame_id),
                  log_time_ns)]
 
     def _on_odometry(self, message: Any, log_time_ns: int) -> list[Output]:
-        odom = c.odometry_from_msg(message)
+        raw = c.odometry_from_msg(message)
+        outputs: list[Output] = []
+        odom = self._in_map(raw)
         action = self.policy.act(Observation(
             stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
             intrinsics=self._intrinsics, clearance_profile=self._profile,
-            obstacles=self._take_points(odom),
+            obstacles=self._take_points(odom), grid=self._map,
             positions=tuple(self._floor_position(d, odom) for d in self._detections)))
-        outputs: list[Output] = []
         saved = self._save_on_turn(odom)
         if saved is not None:
             outputs.append((Topic.CORPUS_FRAME, c.corpus_frame_to_msg(saved), log_time_ns))
         if action.decision is not None:
             outputs.append((Topic.DECISION, c.decision_to_msg(action.decision), log_time_ns))
+        if action.plan is not None:
+            path = [c.Pose.from_xy_yaw(x, y, 0.0) for x, y in action.plan]
+            outputs.append((Topic.PLAN, c.path_to_msg(odom.stamp_ns, odom.frame_id, path), log_time_ns))
         outputs.append((Topic.CMD_VEL, c.twist_to_msg(action.velocity), log_time_ns))
+        # Localisation and mapping of the frame of this stamp count from the next step on: a
+        # policy-only replay reads their logged results after this step's odometry, and must
+        # see the same correction and map at every step as the live run did.
+        frame = self._unlocalised
+        if frame is not None and raw.stamp_ns >= frame.stamp_ns:
+            self._unlocalised = None
+            outputs.extend(self._localise(frame, raw, log_time_ns))
+        self._remember_odometry(raw)
         return outputs
+
+    # --- localisation and mapping ---------------------------------------------------------------
+
+    def _localise(self, frame: CameraFrame, odom: c.Odometry, log_time_ns: int) -> list[Output]:
+        """Visual odometry on the frame, from the wheel odometry at its stamp; a keyframe goes
+        into the map."""
+        assert self._slam is not None
+        at_frame = self._odometry_at(frame.stamp_ns, odom)
+        result = self._slam.track(frame.stamp_ns, frame.rgb, frame.depth_mm, frame.intrinsics,
+                                  at_frame)
+        pose = c.StampedPose(frame.stamp_ns, MAP_FRAME, pose_from_matrix(result.base_pose))
+        # From the pose as published, as a policy-only replay reads it, to the last bit.
+        self._correction = np.asarray(matrix_from_pose(pose.pose) @ invert(at_frame))
+        outputs: list[Output] = [(Topic.SLAM_POSE, c.pose_stamped_to_msg(pose), log_time_ns)]
+        if self._mapper is not None and result.keyframe is not None:
+            self._mapper.integrate(frame.depth_mm, frame.intrinsics, result.camera_pose)
+            grid = self._mapper.grid_message(frame.stamp_ns, MAP_FRAME)
+            if grid is not None:
+                self._map = MapGrid(grid, self._mapper.config.robot_radius_m)
+                outputs.append((Topic.MAP, c.grid_to_msg(grid), log_time_ns))
+        return outputs
+
+    def _adopt_logged_pose(self, pose: c.StampedPose) -> None:
+        """Policy-only replay: the logged SLAM pose corrects the odometry as the live SLAM did."""
+        odom = self._odom_history.get(pose.stamp_ns)
+        if odom is None:
+            self._pending_pose = pose
+            return
+        self._correction = np.asarray(matrix_from_pose(pose.pose) @ invert(matrix_from_pose(odom.pose)))
+
+    def _remember_odometry(self, odom: c.Odometry) -> None:
+        if self.config.slam is None:
+            return
+        self._last_odom = odom
+        self._odom_history[odom.stamp_ns] = odom
+        for old in [t for t in self._odom_history if t < odom.stamp_ns - ODOM_HISTORY_NS]:
+            del self._odom_history[old]
+        pending = self._pending_pose
+        if pending is not None and pending.stamp_ns == odom.stamp_ns:
+            self._pending_pose = None
+            self._adopt_logged_pose(pending)
+
+    def _odometry_at(self, stamp_ns: int, odom: c.Odometry) -> Matrix:
+        """odom_T_base at ``stamp_ns``: the message of that stamp, or interpolated on the plane
+        between the last two around it (cameras and wheels tick apart on real robots)."""
+        now = matrix_from_pose(odom.pose)
+        before = self._last_odom
+        if odom.stamp_ns == stamp_ns or before is None or before.stamp_ns >= odom.stamp_ns:
+            return now
+        share = (stamp_ns - before.stamp_ns) / (odom.stamp_ns - before.stamp_ns)
+        share = min(1.0, max(0.0, share))
+        then = matrix_from_pose(before.pose)
+        turn = math.remainder(yaw_of(now) - yaw_of(then), 2 * math.pi)
+        return planar(float(then[0, 3] + share * (now[0, 3] - then[0, 3])),
+                      float(then[1, 3] + share * (now[1, 3] - then[1, 3])),
+                      yaw_of(then) + share * turn)
+
+    def _in_map(self, odom: c.Odometry) -> c.Odometry:
+        """The odometry corrected by the latest localisation, in the map frame."""
+        if self.config.slam is None:
+            return odom
+        pose = pose_from_matrix(self._correction @ matrix_from_pose(odom.pose))
+        return c.Odometry(odom.stamp_ns, pose, odom.velocity, MAP_FRAME, odom.child_frame_id)
 
     def _take_points(self, odom: c.Odometry) -> npt.NDArray[np.float64] | None:
         """The newest frame's obstacle points in the odometry frame, once per frame."""

@@ -30,6 +30,11 @@ from replay.reader import LogReader
 
 REQUIRED_INPUTS = (Topic.CAMERA_INFO, Topic.COLOR_IMAGE, Topic.DEPTH_IMAGE, Topic.ODOM)
 POLICY_INPUTS = (Topic.CAMERA_INFO, Topic.DEPTH_IMAGE, Topic.DETECTIONS, Topic.ODOM)
+# Outputs of the perception, localisation and mapping nodes that a policy-only replay reads from
+# the log instead of recomputing them (the last two where the run had them).
+LOGGED_BY_POLICY_REPLAY = (Topic.DETECTIONS, Topic.SLAM_POSE, Topic.MAP)
+# Within one log time: what came before the policy's step, the odometry, what came after it.
+_POLICY_TICK_ORDER = {Topic.ODOM: 1, Topic.SLAM_POSE: 2, Topic.MAP: 2}
 
 
 class Nodes(Enum):
@@ -191,15 +196,19 @@ class ReplayResult:
 
 
 def _policy_order(messages: Iterable[Any]) -> Iterable[Any]:
-    """Messages of one log time with odometry last: live, the detections of a frame were made
-    before the policy stepped on that tick's odometry, though they were logged after it."""
+    """Messages of one log time in the order the live brain saw them: the detections of a frame
+    were made before the policy stepped on that tick's odometry, though logged after it; the
+    tick's SLAM pose and map came after the step."""
+    def tick(message: Any) -> int:
+        return _POLICY_TICK_ORDER.get(message.topic, 0)
+
     batch: list[Any] = []
     for message in messages:
         if batch and message.log_time_ns != batch[0].log_time_ns:
-            yield from sorted(batch, key=lambda m: m.topic == Topic.ODOM)
+            yield from sorted(batch, key=tick)
             batch = []
         batch.append(message)
-    yield from sorted(batch, key=lambda m: m.topic == Topic.ODOM)
+    yield from sorted(batch, key=tick)
 
 
 def replay_log(reader: LogReader, changes: Changes | None = None,
@@ -215,7 +224,8 @@ def replay_log(reader: LogReader, changes: Changes | None = None,
     result = ReplayResult(reader.path, config, changes)
     store = typestore()
     if nodes is Nodes.POLICY:
-        stream: Iterable[Any] = _policy_order(reader.messages(list(POLICY_INPUTS)))
+        logged = [t for t in LOGGED_BY_POLICY_REPLAY if t in present and t not in POLICY_INPUTS]
+        stream: Iterable[Any] = _policy_order(reader.messages([*POLICY_INPUTS, *logged]))
     else:
         stream = reader.messages([t for t in topics_with_role(Role.INPUT) if t in present])
     for message in stream:
@@ -293,7 +303,7 @@ def field_differences(a: Any, b: Any, path: str = "") -> list[str]:
 
 def verify(reader: LogReader, result: ReplayResult, nodes: Nodes = Nodes.ALL) -> VerifyReport:
     present = {t.topic for t in reader.topics()}
-    produced = set(OUTPUT_TOPICS) - ({Topic.DETECTIONS} if nodes is Nodes.POLICY else set())
+    produced = set(OUTPUT_TOPICS) - (set(LOGGED_BY_POLICY_REPLAY) if nodes is Nodes.POLICY else set())
     topics = sorted((produced & present) | {o.topic for o in result.outputs})
     logged: dict[str, list[tuple[int, bytes, str]]] = {t: [] for t in topics}
     for message in reader.raw_messages(topics):

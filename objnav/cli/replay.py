@@ -79,9 +79,17 @@ def run_batch(args: argparse.Namespace) -> int:
 
 
 def run_one(args: argparse.Namespace) -> int:
-    from objnav.messages import Topic, topics_with_role
+    from objnav.messages import topics_with_role
     from objnav.messages.topics import Role
-    from replay.engine import Changes, Nodes, parse_settings, replay_log, verify, write_replayed
+    from replay.engine import (
+        LOGGED_BY_POLICY_REPLAY,
+        Changes,
+        Nodes,
+        parse_settings,
+        replay_log,
+        verify,
+        write_replayed,
+    )
     from replay.errors import ReplayError
     from replay.reader import LogReader
 
@@ -94,8 +102,8 @@ def run_one(args: argparse.Namespace) -> int:
         duration = reader.index.end_ns - reader.index.start_ns
         if args.output is not None:
             copied = list(topics_with_role(Role.INPUT) + topics_with_role(Role.EVALUATION))
-            if nodes is Nodes.POLICY:
-                copied.append(Topic.DETECTIONS)  # the perception the policy ran on
+            if nodes is Nodes.POLICY:  # the perception, poses and map the policy ran on
+                copied.extend(t for t in LOGGED_BY_POLICY_REPLAY if t not in copied)
             write_replayed(args.output, reader, result, overwrite=args.force, inputs=copied)
         report = verify(reader, result, nodes) if args.verify else None
     what = "what-if replay" if not changes.empty else "replay"

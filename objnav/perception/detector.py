@@ -14,6 +14,8 @@ from objnav.messages.convert import Detection, Intrinsics
 
 class DetectorKind(StrEnum):
     ORACLE = "oracle"
+    TORCHSCRIPT = "torchscript"  # a YOLO-style network exported with torch.jit
+    MASKRCNN = "maskrcnn"  # torchvision's Mask R-CNN (TorchScript export or state dict)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from enum import Enum
 import numpy as np
 from scipy import ndimage
 
-from objnav.planning.grid import ObstacleGrid
+from objnav.planning.grid import PlanningGrid
 
 
 class PlanStatus(Enum):
@@ -24,10 +24,12 @@ class Plan:
     status: PlanStatus
     waypoint: tuple[float, float] | None = None
     cost: float = math.inf  # travel time at unit speed in the open (m)
+    # The whole path from the start to the goal zone, by descent of the travel time.
+    path: tuple[tuple[float, float], ...] = ()
 
 
 class FastMarchingPlanner:
-    def __init__(self, grid: ObstacleGrid, robot_radius_m: float = 0.18, margin_m: float = 2.0,
+    def __init__(self, grid: PlanningGrid, robot_radius_m: float = 0.18, margin_m: float = 2.0,
                  lookahead_m: float = 0.5, clearance_m: float = 0.35) -> None:
         self.grid = grid
         self.robot_radius_m = robot_radius_m
@@ -52,7 +54,7 @@ class FastMarchingPlanner:
         grid = self.grid
         res = grid.resolution
         if math.hypot(goal[0] - start[0], goal[1] - start[1]) <= goal_radius_m:
-            return Plan(PlanStatus.AT_GOAL, goal, 0.0)
+            return Plan(PlanStatus.AT_GOAL, goal, 0.0, (start, goal))
         lo_x = min(start[0], goal[0]) - margin
         hi_x = max(start[0], goal[0]) + margin
         lo_y = min(start[1], goal[1]) - margin
@@ -62,7 +64,7 @@ class FastMarchingPlanner:
         c0, c1 = max(0, int(cols[0])), min(grid.cells, int(cols[1]) + 1)
         occupied = grid.occupied((r0, r1, c0, c1))
         distance = ndimage.distance_transform_edt(~occupied) * res
-        blocked = distance < self.robot_radius_m
+        blocked = distance < max(res / 2, self.robot_radius_m - grid.inflated_m)
         ys = grid.origin + (np.arange(r0, r1) + 0.5) * res
         xs = grid.origin + (np.arange(c0, c1) + 0.5) * res
         gx, gy = np.meshgrid(xs, ys)
@@ -72,7 +74,7 @@ class FastMarchingPlanner:
         if not np.any(goal_zone & ~blocked):
             goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= goal_radius_m + 0.5
         phi = np.ma.MaskedArray(np.where(goal_zone, -1.0, 1.0), mask=blocked)
-        speed = np.clip(distance / self.clearance_m, 0.05, 1.0)
+        speed = np.clip((distance + grid.inflated_m) / self.clearance_m, 0.05, 1.0)
         try:
             travel = skfmm.travel_time(phi, speed, dx=res)
         except ValueError:  # no zero contour: the goal zone is walled off
@@ -81,8 +83,9 @@ class FastMarchingPlanner:
         if np.ma.is_masked(travel[sr, sc]) or not np.isfinite(travel[sr, sc]):
             return Plan(PlanStatus.UNREACHABLE)
         here = float(travel[sr, sc])
+        path = _descend(np.ma.filled(travel, np.inf), sr, sc, xs, ys)
         if here <= self.lookahead_m:  # the goal zone is within reach
-            return Plan(PlanStatus.OK, goal, here)
+            return Plan(PlanStatus.OK, goal, here, (*path, goal))
         reach = math.ceil(self.lookahead_m / res)
         window = travel[max(0, sr - reach):sr + reach + 1, max(0, sc - reach):sc + reach + 1]
         filled = np.ma.filled(window, np.inf)
@@ -94,4 +97,30 @@ class FastMarchingPlanner:
         if not np.isfinite(filled[best]) or filled[best] >= here:
             return Plan(PlanStatus.UNREACHABLE)
         br, bc = int(best[0] + max(0, sr - reach)), int(best[1] + max(0, sc - reach))
-        return Plan(PlanStatus.OK, (float(xs[bc]), float(ys[br])), here)
+        return Plan(PlanStatus.OK, (float(xs[bc]), float(ys[br])), here, (*path, goal))
+
+
+# The eight neighbours of a cell, as (row, column) offsets.
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def _descend(travel: np.ndarray, row: int, col: int, xs: np.ndarray, ys: np.ndarray,
+             max_steps: int = 4000) -> tuple[tuple[float, float], ...]:
+    """Steepest descent over the travel-time field, cell to cell, down to its zero (the goal
+    zone): the path the fast-marching solution describes."""
+    rows, cols = travel.shape
+    path = [(float(xs[col]), float(ys[row]))]
+    for _ in range(max_steps):
+        here = travel[row, col]
+        if here <= 0:
+            break
+        best = (here, row, col)
+        for dr, dc in _NEIGHBOURS:
+            r, c = row + dr, col + dc
+            if 0 <= r < rows and 0 <= c < cols and travel[r, c] < best[0]:
+                best = (travel[r, c], r, c)
+        if best[1:] == (row, col):
+            break
+        _, row, col = best
+        path.append((float(xs[col]), float(ys[row])))
+    return (*path[::4], path[-1]) if len(path) > 4 else tuple(path)

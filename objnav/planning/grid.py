@@ -2,10 +2,26 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 import numpy.typing as npt
 
 Points = npt.NDArray[np.float64]
+
+
+class PlanningGrid(Protocol):
+    """What the planner reads: a square grid of cells, ``cells`` on a side, ``origin`` (m) at the
+    corner of cell (0, 0) in x and y alike; cells not reported occupied count as free."""
+
+    resolution: float
+    cells: int
+    origin: float
+    inflated_m: float  # how far occupied cells are already grown (the planner grows the rest)
+
+    def index(self, x: Points, y: Points) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]: ...
+
+    def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]: ...
 
 
 class ObstacleGrid:
@@ -15,6 +31,7 @@ class ObstacleGrid:
         self.resolution = resolution
         self.cells = round(size_m / resolution)
         self.origin = -size_m / 2.0  # the odometry origin sits in the middle
+        self.inflated_m = 0.0
         self.hits = np.zeros((self.cells, self.cells), dtype=np.uint16)
 
     def index(self, x: Points, y: Points) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.messages.convert import Decision, Detection, Intrinsics, Odometry, Velocity
+from objnav.planning.grid import PlanningGrid
 from objnav.semantic.model import SemanticModel
 
 
@@ -42,12 +43,16 @@ class Observation:
     # Depth points in the robot's height band from a frame new at this step, (N, 2) in the
     # odometry frame; None when no new frame arrived since the last step.
     obstacles: npt.NDArray[np.float64] | None = None
+    # The map's passable grid (the mapping node's), when the brain maps; planners prefer it.
+    grid: PlanningGrid | None = None
 
 
 @dataclass(frozen=True)
 class Action:
     velocity: Velocity
     decision: Decision | None = None
+    # A new path (x, y in the pose's frame) when the policy planned at this step.
+    plan: tuple[tuple[float, float], ...] | None = None
 
 
 class Policy(Protocol):

@@ -73,6 +73,7 @@ class SemanticSearch:
         self._grid = ObstacleGrid()
         self._planner = FastMarchingPlanner(self._grid, config.robot_radius_m + 0.02)
         self._waypoint: tuple[float, float] | None = None
+        self._new_path: tuple[tuple[float, float], ...] | None = None
         self._planned_at = 0
         self._planned_for: tuple[float, float] | None = None
         self._moving_since: tuple[int, float, float] | None = None
@@ -128,7 +129,7 @@ class SemanticSearch:
             chosen_score=self._goal_score if goal else 0.0,
             candidates=tuple(c for _, _, c in candidates[:10]),
             goal=Pose.from_xy_yaw(goal.x, goal.y, 0.0) if goal else None,
-            reason=reason, frame_id="odom")
+            reason=reason, frame_id=observation.odom.frame_id)
         self._sequence += 1
         return decision
 
@@ -142,6 +143,7 @@ class SemanticSearch:
         if due:
             plan = self._planner.plan((ox, oy), (x, y), self.weights.arrive_m * 0.8)
             self._waypoint = plan.waypoint if plan.status is not PlanStatus.UNREACHABLE else (x, y)
+            self._new_path = plan.path if plan.status is not PlanStatus.UNREACHABLE else None
             self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
         wx, wy = self._waypoint if self._waypoint is not None else (x, y)
         bearing = _wrap(math.atan2(wy - oy, wx - ox) - observation.odom.pose.yaw)
@@ -155,10 +157,15 @@ class SemanticSearch:
 
     def act(self, observation: Observation) -> Action:
         self._remember(observation)
-        if observation.obstacles is not None:
+        if observation.grid is not None:
+            self._planner.grid = observation.grid
+        elif observation.obstacles is not None:
             self._grid.add(observation.obstacles)
-        action = self._decide_action(observation)
-        return self._unstick(observation, action)
+        self._new_path = None
+        action = self._unstick(observation, self._decide_action(observation))
+        if self._new_path is None:
+            return action
+        return Action(action.velocity, action.decision, self._new_path)
 
     def _unstick(self, observation: Observation, action: Action) -> Action:
         """Back off when forward commands have not moved the robot for a while (a door jamb

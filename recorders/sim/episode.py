@@ -21,6 +21,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from objnav.brain import Brain, BrainConfig
+from objnav.mapping import MappingConfig
 from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.paths import datasets_dir
@@ -29,6 +30,7 @@ from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
+from objnav.slam import SlamConfig
 from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
 from recorders.sim.camera import CameraConfig
 from recorders.sim.errors import SceneError, SimError
@@ -57,6 +59,11 @@ class FailureCause(StrEnum):
     STUCK = "stuck"
 
 
+class Localisation(StrEnum):
+    SLAM = "slam"  # RGB-D visual odometry, wheel odometry as prior and fallback
+    ODOMETRY = "odometry"  # the wheel odometry alone
+
+
 @dataclass(frozen=True)
 class EpisodeConfig:
     scene: str = "apartment"
@@ -70,6 +77,9 @@ class EpisodeConfig:
     min_start_distance_m: float = 3.0
     # The semantic model (a name from datasets/models or a path), for strategies that use one.
     model: str = "default"
+    localisation: Localisation = Localisation.SLAM
+    # The OctoMap and its passable grid, built on the SLAM keyframes (needs localisation slam).
+    mapping: bool = True
     camera: CameraConfig = field(default_factory=CameraConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
@@ -80,6 +90,8 @@ class EpisodeConfig:
         if self.camera_rate_hz <= 0 or self.control_rate_hz <= 0:
             raise SimError("rates must be positive")
         ratio = self.control_rate_hz / self.camera_rate_hz
+        if self.mapping and self.localisation is not Localisation.SLAM:
+            raise SimError("mapping needs localisation slam (the map is built on its keyframes)")
         if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
             raise SimError(f"the control rate ({self.control_rate_hz} Hz) must be a multiple of "
                            f"the camera rate ({self.camera_rate_hz} Hz)")
@@ -93,7 +105,11 @@ class EpisodeConfig:
             robot = RobotConfig(**values.pop("robot"))
             oracle = OracleConfig(**values.pop("oracle"))
             strategy = Strategy(values.pop("strategy"))
-            return cls(**values, strategy=strategy, camera=camera, robot=robot, oracle=oracle)
+            # Logs from before localisation and mapping existed ran on the wheel odometry.
+            localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))
+            values.setdefault("mapping", False)
+            return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
+                       robot=robot, oracle=oracle)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
             raise SimError(f"not an episode configuration: {err}") from None
 
@@ -228,9 +244,15 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
         target=config.target, model=model, max_linear_mps=config.robot.max_linear_mps,
         max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
         np.random.default_rng(policy_seed))
+    slam = (SlamConfig(camera_height_m=config.camera.height_m,
+                       camera_pitch_rad=config.camera.pitch_rad)
+            if config.localisation is Localisation.SLAM else None)
+    mapping = (MappingConfig(max_range_m=min(5.0, config.camera.far_m),
+                             robot_radius_m=config.robot.radius_m) if config.mapping else None)
     return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
                                                camera_pitch_rad=config.camera.pitch_rad,
-                                               robot_radius_m=config.robot.radius_m))
+                                               robot_radius_m=config.robot.radius_m,
+                                               slam=slam, mapping=mapping))
 
 
 def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:

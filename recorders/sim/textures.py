@@ -64,8 +64,10 @@ def carpet(rng: np.random.Generator) -> Image:
 
 
 def plaster(rng: np.random.Generator) -> Image:
-    image = _base((225, 220, 205)) + _noise(rng, 8, 8)[:, :, None] + _noise(rng, 64, 14)[:, :, None]
-    for _ in range(14):  # pictures, switches, stains: blobs with corners
+    # Speckle at the scale of a few pixels gives ORB corners even on a bare wall seen up close.
+    image = (_base((225, 220, 205)) + _noise(rng, 2, 22)[:, :, None] + _noise(rng, 8, 12)[:, :, None]
+             + _noise(rng, 64, 14)[:, :, None])
+    for _ in range(40):  # pictures, switches, stains: blobs with corners
         x, y = rng.integers(0, SIZE - 40, size=2)
         w, h = rng.integers(8, 40, size=2)
         image[y:y + h, x:x + w] = rng.uniform(40, 200, size=3)

@@ -33,6 +33,8 @@ def test_replay_matches_every_logged_output(sim_log: Path) -> None:
     counts = {t.topic: t.matched for t in report.topics}
     assert counts[Topic.CMD_VEL] == 201 and counts[Topic.DETECTIONS] == 101
     assert counts[Topic.DECISION] >= 1
+    # SLAM poses for every frame and maps on keyframes: replayed to the same bytes.
+    assert counts[Topic.SLAM_POSE] == 101 and counts[Topic.MAP] >= 5
 
 
 def test_replaying_twice_gives_identical_bytes(sim_log: Path) -> None:

@@ -46,3 +46,19 @@ def test_walled_off_goal_is_a_status() -> None:
     grid.add(ring)
     plan = FastMarchingPlanner(grid).plan((-2.0, 0.0), (2.0, 0.0), 0.2)
     assert plan.status is PlanStatus.UNREACHABLE
+
+
+def test_the_path_descends_the_travel_time_through_the_door_clear_of_the_wall() -> None:
+    grid = ObstacleGrid()
+    wall_with_door(grid)
+    plan = FastMarchingPlanner(grid, robot_radius_m=0.18).plan((-1.5, -1.0), (1.5, -1.0), 0.3)
+    assert plan.status is PlanStatus.OK and len(plan.path) > 10
+    assert math.dist(plan.path[0], (-1.5, -1.0)) < 0.05 and plan.path[-1] == (1.5, -1.0)
+    crossing = [a for a, b in itertools.pairwise(plan.path) if a[0] < 0 <= b[0]]
+    assert len(crossing) == 1 and abs(crossing[0][1] - 1.5) < 0.45  # in the opening
+    # Every step of the path keeps the robot's radius from the wall cells.
+    wall_y = np.abs(np.array([p[1] for p in plan.path]) - 1.5) > 0.45
+    near_wall = np.abs(np.array([p[0] for p in plan.path]))[wall_y]
+    assert near_wall.min() > 0.18
+    steps = [math.dist(a, b) for a, b in itertools.pairwise(plan.path)]
+    assert max(steps) < 0.35  # a continuous path (a vertex every 4 cells), not jumps

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -9,7 +10,7 @@ import pytest
 from objnav.messages import Topic
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, FailureCause, Outcome, run_episode
+from recorders.sim.episode import EpisodeConfig, FailureCause, Localisation, Outcome, run_episode
 from recorders.sim.errors import SimError
 from replay.reader import LogReader
 from tests.recorders.sim.scenes import ONE_ROOM, write
@@ -47,6 +48,8 @@ def test_a_recorded_episode_has_every_topic_at_its_rate(tmp_path: Path) -> None:
         assert counts[topic] == 51, topic  # 5 Hz over 10 s, both ends included
     for topic in (Topic.ODOM, Topic.GROUND_TRUTH_POSE, Topic.CMD_VEL):
         assert counts[topic] == 101, topic  # 10 Hz
+    assert counts[Topic.SLAM_POSE] == 51  # a pose per frame
+    assert 1 <= counts[Topic.MAP] <= 51  # a map per keyframe
     assert counts[Topic.DECISION] >= 1
     assert run is not None and run.target == "cup" and run.strategy == "random" and run.seed == 1
     assert scene_text is not None and b'name = "apartment"' in scene_text
@@ -78,3 +81,15 @@ def test_bad_configuration_is_a_sim_error(tmp_path: Path) -> None:
         run_episode(EpisodeConfig(target="giraffe", max_time_s=1.0, camera=SMALL_CAMERA))
     with pytest.raises(SimError, match="multiple of the camera rate"):
         EpisodeConfig(control_rate_hz=10.0, camera_rate_hz=3.0)
+    with pytest.raises(SimError, match="mapping needs localisation slam"):
+        EpisodeConfig(localisation=Localisation.ODOMETRY, mapping=True)
+
+
+def test_configurations_round_trip_and_old_logs_ran_on_odometry() -> None:
+    config = EpisodeConfig(seed=4, localisation=Localisation.ODOMETRY, mapping=False)
+    assert EpisodeConfig.from_json(config.to_json()) == config
+    assert EpisodeConfig.from_json(EpisodeConfig().to_json()) == EpisodeConfig()
+    old = json.loads(EpisodeConfig().to_json())
+    del old["localisation"], old["mapping"]
+    parsed = EpisodeConfig.from_json(json.dumps(old))
+    assert parsed.localisation is Localisation.ODOMETRY and not parsed.mapping

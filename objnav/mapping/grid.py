@@ -1,0 +1,166 @@
+"""The 2-D passable grid read off the OctoMap: occupied, free or unknown per floor cell.
+
+A cell is occupied when an occupied voxel of the robot's height band lies over it, free when
+only free voxels of the band were observed over it, unknown when nothing was. The grid is a fixed
+square around the map origin; its message is cropped to the cells known so far.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from objnav.mapping.octree import Leaves
+from objnav.messages.convert import Grid, Pose
+
+UNKNOWN = -1
+FREE = 0
+OCCUPIED = 100
+
+Cells = npt.NDArray[np.intp]
+
+
+class PassableGrid:
+    def __init__(self, resolution_m: float = 0.05, size_m: float = 40.0) -> None:
+        self.resolution = resolution_m
+        self.cells = round(size_m / resolution_m)
+        self.origin = -size_m / 2.0  # the map origin sits in the middle
+        self.inflated_m = 0.0
+        self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
+        self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
+
+    # -- geometry shared with the planner --------------------------------------------------------
+
+    def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[Cells, Cells]:
+        col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
+        row = np.floor((y - self.origin) / self.resolution).astype(np.intp)
+        return row, col
+
+    def centre(self, row: int, col: int) -> tuple[float, float]:
+        return (self.origin + (col + 0.5) * self.resolution,
+                self.origin + (row + 0.5) * self.resolution)
+
+    def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
+        r0, r1, c0, c1 = window
+        return np.asarray(self.occupied_cells[r0:r1, c0:c1])
+
+    def known(self) -> npt.NDArray[np.bool_]:
+        return np.asarray(self.occupied_cells | self.free_cells)
+
+    # -- updates -----------------------------------------------------------------------------
+
+    def window(self, low: tuple[float, float], high: tuple[float, float]) -> tuple[int, int, int, int]:
+        """Cell bounds (r0, r1, c0, c1) covering the box, clipped to the grid."""
+        rows, cols = self.index(np.array([low[0], high[0]]), np.array([low[1], high[1]]))
+        return (max(0, int(rows[0])), min(self.cells, int(rows[1]) + 1),
+                max(0, int(cols[0])), min(self.cells, int(cols[1]) + 1))
+
+    def redraw(self, window: tuple[int, int, int, int], leaves: Leaves) -> None:
+        """Recompute the cells of ``window`` from all band leaves over it (the octree's state
+        there, not an increment, so the grid always equals a projection of the whole octree)."""
+        r0, r1, c0, c1 = window
+        occupied = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+        free = np.zeros_like(occupied)
+        res = self.resolution
+        half = leaves.sizes / 2.0
+        x, y = leaves.centres[:, 0], leaves.centres[:, 1]
+        single = leaves.sizes <= res * 1.01
+        # Voxels of the grid's own size fall in one cell each: set them all at once.
+        rows, cols = self.index(x[single], y[single])
+        rows, cols = rows - r0, cols - c0
+        inside = (rows >= 0) & (rows < r1 - r0) & (cols >= 0) & (cols < c1 - c0)
+        hit = leaves.occupied[single] & inside
+        occupied[rows[hit], cols[hit]] = True
+        seen = ~leaves.occupied[single] & inside
+        free[rows[seen], cols[seen]] = True
+        # Pruned free space comes in larger cubes; each covers a block of cells (octree voxel
+        # faces lie on multiples of the resolution, as the grid's do).
+        for k in np.flatnonzero(~single):
+            n = max(1, round(leaves.sizes[k] / res))
+            col = round((x[k] - half[k] - self.origin) / res) - c0
+            row = round((y[k] - half[k] - self.origin) / res) - r0
+            rows_in = slice(max(0, row), min(r1 - r0, row + n))
+            cols_in = slice(max(0, col), min(c1 - c0, col + n))
+            target = occupied if leaves.occupied[k] else free
+            target[rows_in, cols_in] = True
+        self.occupied_cells[r0:r1, c0:c1] = occupied
+        self.free_cells[r0:r1, c0:c1] = free & ~occupied
+
+    # -- output ------------------------------------------------------------------------------
+
+    def bounds(self, margin_cells: int = 4) -> tuple[int, int, int, int] | None:
+        """The window of known cells (with a margin), or None while nothing is known."""
+        known = self.known()
+        rows = np.flatnonzero(known.any(axis=1))
+        if rows.size == 0:
+            return None
+        cols = np.flatnonzero(known.any(axis=0))
+        return (max(0, int(rows[0]) - margin_cells), min(self.cells, int(rows[-1]) + margin_cells + 1),
+                max(0, int(cols[0]) - margin_cells), min(self.cells, int(cols[-1]) + margin_cells + 1))
+
+    def values(self, window: tuple[int, int, int, int], inflate_m: float = 0.0) -> npt.NDArray[np.int8]:
+        """OccupancyGrid values of a window: 100 occupied (grown by ``inflate_m``: cells the
+        robot's centre cannot take), 0 free, -1 unknown."""
+        r0, r1, c0, c1 = window
+        occupied = self.occupied_cells[r0:r1, c0:c1]
+        if inflate_m > 0 and occupied.any():
+            distance = ndimage.distance_transform_edt(~occupied) * self.resolution
+            occupied = distance < inflate_m
+        cells = np.full(occupied.shape, UNKNOWN, dtype=np.int8)
+        cells[self.free_cells[r0:r1, c0:c1]] = FREE
+        cells[occupied] = OCCUPIED
+        return cells
+
+    def to_grid(self, stamp_ns: int, frame_id: str, inflate_m: float = 0.0) -> Grid | None:
+        window = self.bounds()
+        if window is None:
+            return None
+        r0, _, c0, _ = window
+        x0 = self.origin + c0 * self.resolution
+        y0 = self.origin + r0 * self.resolution
+        return Grid(stamp_ns, frame_id, self.resolution, Pose((x0, y0, 0.0)),
+                    self.values(window, inflate_m))
+
+
+def cells_of(grid: Grid) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Centres (x, y) of every cell of a grid message's grid, row-major like its values."""
+    rows, cols = grid.cells.shape
+    x0, y0, _ = grid.origin.position
+    xs = x0 + (np.arange(cols) + 0.5) * grid.resolution
+    ys = y0 + (np.arange(rows) + 0.5) * grid.resolution
+    gx, gy = np.meshgrid(xs, ys)
+    return gx, gy
+
+
+
+class MapGrid:
+    """A /map message as the planner reads it: painted into a square around the map origin, its
+    occupied cells already grown by ``inflated_m``. Built the same way live and in replay, from
+    the message itself, so that both plan over the same cells."""
+
+    def __init__(self, grid: Grid, inflated_m: float, size_m: float = 40.0) -> None:
+        self.resolution = grid.resolution
+        self.cells = round(size_m / grid.resolution)
+        self.origin = -size_m / 2.0
+        self.inflated_m = inflated_m
+        self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
+        rows, cols = grid.cells.shape
+        x0, y0, _ = grid.origin.position
+        c0 = round((x0 - self.origin) / self.resolution)
+        r0 = round((y0 - self.origin) / self.resolution)
+        # Clip the message's window to the square (a map larger than it loses its rim).
+        dr0, dc0 = max(0, -r0), max(0, -c0)
+        dr1, dc1 = min(rows, self.cells - r0), min(cols, self.cells - c0)
+        if dr0 < dr1 and dc0 < dc1:
+            self.occupied_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = (
+                grid.cells[dr0:dr1, dc0:dc1] == OCCUPIED)
+
+    def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[Cells, Cells]:
+        col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
+        row = np.floor((y - self.origin) / self.resolution).astype(np.intp)
+        return row, col
+
+    def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
+        r0, r1, c0, c1 = window
+        return np.asarray(self.occupied_cells[r0:r1, c0:c1])

@@ -1,0 +1,81 @@
+"""The mapping node: keyframe clouds registered by their poses, voxel-filtered, ray-cast into the
+OctoMap, and projected to the 2-D passable grid (the paper's M = sum of P_k m_k)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from objnav.mapping.errors import MappingError
+from objnav.mapping.grid import PassableGrid
+from objnav.mapping.octree import OccupancyOctree
+from objnav.mapping.voxel import voxel_down_sample
+from objnav.messages.convert import Grid, Intrinsics
+from objnav.slam.geometry import Matrix, depth_cloud, transform_points
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    resolution_m: float = 0.05  # octree voxels and grid cells
+    max_range_m: float = 5.0  # sensor range used for the map: further readings only clear space
+    pixel_stride: int = 2  # at 320x240; scaled with the width
+    # The robot's height band: voxels between these heights block it.
+    band_min_m: float = 0.1
+    band_max_m: float = 1.0
+    robot_radius_m: float = 0.18
+    size_m: float = 40.0  # the grid's extent around the map origin
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.resolution_m <= 0.5:
+            raise MappingError(f"mapping.resolution_m {self.resolution_m} is outside 0.01 .. 0.5")
+        if self.max_range_m <= 0.5:
+            raise MappingError(f"mapping.max_range_m must exceed 0.5 m, got {self.max_range_m}")
+        if not 0 <= self.band_min_m < self.band_max_m:
+            raise MappingError(f"mapping height band {self.band_min_m}..{self.band_max_m} m is empty")
+        if self.pixel_stride < 1:
+            raise MappingError(f"mapping.pixel_stride must be at least 1, got {self.pixel_stride}")
+
+
+class Mapper:
+    def __init__(self, config: MappingConfig | None = None) -> None:
+        self.config = config or MappingConfig()
+        self.octree = OccupancyOctree(self.config.resolution_m)
+        self.grid = PassableGrid(self.config.resolution_m, self.config.size_m)
+        self.keyframes = 0
+
+    def integrate(self, depth_mm: npt.NDArray[np.uint16], intrinsics: Intrinsics,
+                  camera_pose: Matrix) -> None:
+        """One keyframe: its cloud into the octree, and the grid redrawn where the rays went."""
+        config = self.config
+        stride = max(1, round(config.pixel_stride * intrinsics.width / 320))
+        # Readings beyond the range still clear space along their first max_range_m metres.
+        optical = depth_cloud(depth_mm, intrinsics, stride, 0.05, math.inf)
+        cloud = voxel_down_sample(transform_points(camera_pose, optical), config.resolution_m)
+        origin = camera_pose[:3, 3]
+        self.octree.insert(cloud, (float(origin[0]), float(origin[1]), float(origin[2])),
+                           config.max_range_m)
+        self.keyframes += 1
+        if len(cloud) == 0:
+            return
+        # Rays end at most max_range_m from the origin: the box of the ray ends bounds the change.
+        direction = cloud - origin
+        length = np.linalg.norm(direction, axis=1, keepdims=True)
+        ends = origin + direction * np.minimum(1.0, config.max_range_m / np.maximum(length, 1e-9))
+        margin = config.resolution_m
+        low = np.minimum(ends.min(axis=0), origin) - margin
+        high = np.maximum(ends.max(axis=0), origin) + margin
+        window = self.grid.window((float(low[0]), float(low[1])), (float(high[0]), float(high[1])))
+        r0, r1, c0, c1 = window
+        x0, y0 = self.grid.centre(r0, c0)
+        x1, y1 = self.grid.centre(r1 - 1, c1 - 1)
+        half = config.resolution_m / 2
+        leaves = self.octree.leaves((x0 - half, y0 - half, config.band_min_m),
+                                    (x1 + half, y1 + half, config.band_max_m))
+        self.grid.redraw(window, leaves)
+
+    def grid_message(self, stamp_ns: int, frame_id: str = "map") -> Grid | None:
+        """The passable grid: occupied cells grown by the robot's radius, free, unknown."""
+        return self.grid.to_grid(stamp_ns, frame_id, inflate_m=self.config.robot_radius_m)
