@@ -1,4 +1,6 @@
-"""`objnav eval episode LOG…`: the field's episode metrics from sim logs."""
+"""`objnav eval episode LOG…`: the field's episode metrics from sim logs.
+`objnav eval trajectory`: ATE and RPE of an estimate against ground truth, as the TUM benchmark
+tools and evo compute them, from TUM files or log topics."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ def register(commands: Any) -> None:
     episode.add_argument("logs", nargs="+", type=Path, metavar="LOG")
     episode.add_argument("--json", action="store_true")
     episode.set_defaults(run=run_episode)
+    _register_trajectory(kinds)
 
 
 def run_episode(args: argparse.Namespace) -> int:
@@ -47,3 +50,135 @@ def run_episode(args: argparse.Namespace) -> int:
               f"{sum(m.spl for m in metrics) / n:.3f}, mean SoftSPL "
               f"{sum(m.soft_spl for m in metrics) / n:.3f} over {n} episodes")
     return 0
+
+
+# --- trajectory -------------------------------------------------------------------------------
+
+TRAJECTORY_DESCRIPTION = """\
+Absolute trajectory error (ATE) and relative pose error (RPE) of an estimated trajectory
+against ground truth, equal to the TUM RGB-D benchmark tools (evaluate_ate.py, evaluate_rpe.py)
+and evo (evo_ape, evo_rpe). Each trajectory is a TUM file (timestamp tx ty tz qx qy qz qw) or a
+topic of --log: PoseStamped, PoseWithCovarianceStamped, Odometry, Path (its last message) or
+TFMessage named as /tf:PARENT:CHILD or '/tf:PARENT->CHILD' (quoted: '>' redirects in a shell;
+transforms are composed through the TF tree, /tf_static included) or /tf:CHILD (its own
+transform); pose stamps are the messages' header stamps.
+
+Stamps are paired with --association tum (associate.py: greedy, one-to-one, |dt| < max diff)
+or evo (nearest stamp of the longer trajectory, |dt| <= max diff); --offset is added to the
+estimate's stamps. The estimate is aligned by Umeyama (se3, sim3 or none). RPE per frame and
+per second is computed as evaluate_rpe.py --fixed_delta does (--rpe tum, over the whole
+estimate, ground truth within twice its median interval) or per frame as evo_rpe does (--rpe
+evo, consecutive associated pairs); per second is always evaluate_rpe.py's (evo has no time
+delta). Rotational errors are in degrees."""
+
+
+def _register_trajectory(kinds: Any) -> None:
+    # Plain strings and numbers here (the enums and defaults live in objnav.evaluation, which
+    # is imported when the command runs, not when `objnav --help` builds the parser).
+    parser = kinds.add_parser("trajectory", help="ATE and RPE against ground truth (TUM tools, evo)",
+                              description=TRAJECTORY_DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    gt = parser.add_mutually_exclusive_group(required=True)
+    gt.add_argument("--gt", type=Path, metavar="FILE", help="ground truth, TUM format")
+    gt.add_argument("--gt-topic", metavar="TOPIC", help="ground truth from a topic of --log")
+    est = parser.add_mutually_exclusive_group(required=True)
+    est.add_argument("--est", type=Path, metavar="FILE", help="estimate, TUM format")
+    est.add_argument("--est-topic", metavar="TOPIC", help="estimate from a topic of --log")
+    parser.add_argument("--log", type=Path, metavar="LOG", help="the log the topics come from")
+    parser.add_argument("--max-diff", type=float, default=0.02, metavar="SECONDS",
+                        help="largest stamp difference of a pair (default 0.02, as "
+                             "evaluate_ate.py; evo's own default is 0.01)")
+    parser.add_argument("--offset", type=float, default=0.0, metavar="SECONDS",
+                        help="added to the estimate's stamps (default 0)")
+    parser.add_argument("--align", choices=("se3", "sim3", "none"), default="se3",
+                        help="Umeyama alignment (default se3)")
+    parser.add_argument("--association", choices=("tum", "evo"), default="tum",
+                        help="stamp pairing (default tum)")
+    parser.add_argument("--rpe", choices=("tum", "evo"), default=None,
+                        help="RPE per frame as evaluate_rpe.py or evo_rpe (default: as "
+                             "--association)")
+    parser.add_argument("--rpe-max-pairs", type=int, default=10_000, metavar="N",
+                        help="evaluate_rpe.py's --max_pairs: more pairs are sampled (seed 0); "
+                             "0 for all (default 10000)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--png", type=Path, metavar="FILE",
+                        help="plot: trajectories from above after alignment, error over time")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --png")
+    parser.set_defaults(run=run_trajectory)
+
+
+def _load(file: Path | None, topic: str | None, log: Path | None, flag: str) -> Any:
+    from objnav.evaluation.errors import EvaluationError
+    from objnav.evaluation.trajectory import read_tum
+
+    if file is not None:
+        return read_tum(file)
+    if log is None:
+        raise EvaluationError(f"--{flag}-topic {topic} needs --log LOG")
+    from replay.poses import read_poses
+
+    assert topic is not None
+    return read_poses(log, topic)
+
+
+def run_trajectory(args: argparse.Namespace) -> int:
+    from objnav.evaluation.align import AlignmentMethod
+    from objnav.evaluation.associate import AssociationMethod
+    from objnav.evaluation.errors import EvaluationError
+    from objnav.evaluation.metrics import RpeDefinition, evaluate_trajectories
+
+    if args.log is not None and args.gt_topic is None and args.est_topic is None:
+        raise EvaluationError(f"{args.log}: --log is given but neither --gt-topic nor --est-topic")
+    if args.rpe_max_pairs < 0:
+        raise EvaluationError(f"--rpe-max-pairs must be 0 (all) or more, not {args.rpe_max_pairs}")
+    if args.png is not None:
+        from replay.atomic import check_output
+
+        check_output(args.png, overwrite=args.force)
+    gt = _load(args.gt, args.gt_topic, args.log, "gt")
+    est = _load(args.est, args.est_topic, args.log, "est")
+    evaluation = evaluate_trajectories(gt, est, max_diff_s=args.max_diff, offset_s=args.offset,
+                                       association=AssociationMethod(args.association),
+                                       alignment=AlignmentMethod(args.align),
+                                       rpe=RpeDefinition(args.rpe) if args.rpe else None,
+                                       rpe_max_pairs=args.rpe_max_pairs)
+    if args.png is not None:
+        from objnav.evaluation.plot import render_png
+        from replay.atomic import atomic_output
+
+        png = render_png(evaluation)
+        with atomic_output(args.png, overwrite=args.force) as stream:
+            stream.write(png)
+    if args.json:
+        print(json.dumps(evaluation.to_json(), indent=2))
+        return 0
+    print("\n".join(_trajectory_report(evaluation)))
+    return 0
+
+
+def _trajectory_report(evaluation: Any) -> list[str]:
+    ate = evaluation.ate
+    matches, alignment = ate.matches, ate.alignment
+    lines = [f"ground truth  {evaluation.gt.source}: {len(evaluation.gt)} poses over "
+             f"{evaluation.gt.duration_s:.3f} s",
+             f"estimate      {evaluation.est.source}: {len(evaluation.est)} poses over "
+             f"{evaluation.est.duration_s:.3f} s",
+             f"association   {matches.method.value}, max diff {matches.max_diff_s:g} s, offset "
+             f"{matches.offset_s:g} s: {len(matches)} pairs",
+             f"alignment     {alignment.method.value}, scale {alignment.scale:.6f}", ""]
+    rows = [["", "definition", "pairs", "rmse", "mean", "median", "std", "min", "max"]]
+
+    def row(name: str, definition: str, stats: Any) -> None:
+        rows.append([name, definition, str(stats.count),
+                     *(f"{v:.6f}" for v in (stats.rmse, stats.mean, stats.median, stats.std,
+                                             stats.min, stats.max))])
+
+    row("ATE [m]", matches.method.value, ate.translation_m)
+    for label, rpe in (("per frame", evaluation.rpe_per_frame),
+                       ("per second", evaluation.rpe_per_second)):
+        if rpe is not None:
+            row(f"RPE {label} [m]", rpe.definition.value, rpe.translation_m)
+            row(f"RPE {label} [deg]", rpe.definition.value, rpe.rotation_deg)
+    lines.extend(fmt.table(rows, indent=""))
+    lines.extend(f"note: {note}" for note in evaluation.notes)
+    return lines

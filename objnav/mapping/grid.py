@@ -45,6 +45,10 @@ class PassableGrid:
         r0, r1, c0, c1 = window
         return np.asarray(self.occupied_cells[r0:r1, c0:c1])
 
+    def centre(self, row: int, col: int) -> tuple[float, float]:
+        return (self.origin + (col + 0.5) * self.resolution,
+                self.origin + (row + 0.5) * self.resolution)
+
     def known(self) -> npt.NDArray[np.bool_]:
         return np.asarray(self.occupied_cells | self.free_cells)
 
@@ -145,6 +149,9 @@ class MapGrid:
         self.origin = -size_m / 2.0
         self.inflated_m = inflated_m
         self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
+        # Observed free cells (outside the grown obstacles); neither free nor occupied: unknown.
+        self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
+        self.stamp_ns = grid.stamp_ns
         rows, cols = grid.cells.shape
         x0, y0, _ = grid.origin.position
         c0 = round((x0 - self.origin) / self.resolution)
@@ -153,8 +160,9 @@ class MapGrid:
         dr0, dc0 = max(0, -r0), max(0, -c0)
         dr1, dc1 = min(rows, self.cells - r0), min(cols, self.cells - c0)
         if dr0 < dr1 and dc0 < dc1:
-            self.occupied_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = (
-                grid.cells[dr0:dr1, dc0:dc1] == OCCUPIED)
+            values = grid.cells[dr0:dr1, dc0:dc1]
+            self.occupied_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = values == OCCUPIED
+            self.free_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = values == FREE
 
     def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[Cells, Cells]:
         col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
@@ -164,3 +172,7 @@ class MapGrid:
     def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
         r0, r1, c0, c1 = window
         return np.asarray(self.occupied_cells[r0:r1, c0:c1])
+
+    def centre(self, row: int, col: int) -> tuple[float, float]:
+        return (self.origin + (col + 0.5) * self.resolution,
+                self.origin + (row + 0.5) * self.resolution)
