@@ -308,5 +308,10 @@ class Brain:
             detections=self._detections)
 
     @property
+    def mapper(self) -> Mapper | None:
+        """The mapping node (its OctoMap and grid), when the brain maps."""
+        return self._mapper
+
+    @property
     def detections(self) -> tuple[c.Detection, ...]:
         return self._detections

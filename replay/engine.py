@@ -193,6 +193,8 @@ class ReplayResult:
     changes: Changes
     inputs: int = 0
     outputs: list[Output] = field(default_factory=list)
+    # The brain as the replay left it (its map, its trajectory), for what is derived from them.
+    brain: Brain | None = field(default=None, repr=False, compare=False)
 
 
 def _policy_order(messages: Iterable[Any]) -> Iterable[Any]:
@@ -221,7 +223,7 @@ def replay_log(reader: LogReader, changes: Changes | None = None,
     if missing:
         raise ReplayError(f"{reader.path}: no {', '.join(missing)} (inputs the brain needs)")
     brain, config = rebuild_brain(reader, changes, nodes)
-    result = ReplayResult(reader.path, config, changes)
+    result = ReplayResult(reader.path, config, changes, brain=brain)
     store = typestore()
     if nodes is Nodes.POLICY:
         logged = [t for t in LOGGED_BY_POLICY_REPLAY if t in present and t not in POLICY_INPUTS]

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from objnav.cli import bench_slam
 from objnav.cli.args import positive_float, positive_int
 
 
@@ -51,6 +52,7 @@ def register(commands: Any) -> None:
     model.add_argument("--update-sentences", type=positive_int, default=1_000)
     model.set_defaults(run=run_model)
 
+    bench_slam.register(suites)
     replay = suites.add_parser(
         "replay", help="real-time factors of replay and the batch speed-up",
         description="Records a few episodes, then times a policy-only replay, a full replay and "

@@ -27,6 +27,32 @@ def register(commands: Any) -> None:
     episode.add_argument("--json", action="store_true")
     episode.set_defaults(run=run_episode)
     _register_trajectory(kinds)
+    grid = kinds.add_parser(
+        "map", help="the map's grid against the scene: occupied IoU, free precision, coverage",
+        description="Compares each sim log's last /map with the ground truth rasterised from its "
+                    "scene (free where the robot's centre may be, the map's own notion of "
+                    "passable), placed by the ground-truth pose at the first SLAM frame. Over the "
+                    "cells the map knows: IoU, precision and recall of occupied cells, precision of "
+                    "free cells; coverage is the share of the scene's free space the map observed.")
+    grid.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    grid.add_argument("--json", action="store_true")
+    grid.set_defaults(run=run_map)
+
+
+def run_map(args: argparse.Namespace) -> int:
+    from replay.map_eval import evaluate_map
+
+    metrics = [evaluate_map(path) for path in args.logs]
+    if args.json:
+        print(json.dumps([m.to_json() for m in metrics], indent=2))
+        return 0
+    rows = [["log", "cells", "occupied IoU", "occ. precision", "occ. recall", "free precision",
+             "coverage"]]
+    for m in metrics:
+        rows.append([str(m.log), str(m.cells), f"{m.occupied_iou:.3f}", f"{m.occupied_precision:.3f}",
+                     f"{m.occupied_recall:.3f}", f"{m.free_precision:.3f}", f"{m.coverage:.3f}"])
+    print("\n".join(fmt.table(rows, indent="")))
+    return 0
 
 
 def run_episode(args: argparse.Namespace) -> int:

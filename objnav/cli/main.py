@@ -9,7 +9,20 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from objnav import __version__
-from objnav.cli import bench, demo, detect, diff, evaluate, info, log, record, replay, semantic, sim
+from objnav.cli import (
+    bench,
+    demo,
+    detect,
+    diff,
+    evaluate,
+    info,
+    log,
+    mapping,
+    record,
+    replay,
+    semantic,
+    sim,
+)
 from objnav.errors import ObjnavError
 
 PROG = "objnav"
@@ -18,7 +31,7 @@ EXIT_USAGE = 2
 
 # Every command group, in the order `objnav --help` lists them.
 COMMANDS = (info.register, log.register, record.register, replay.register, replay.register_resim,
-            diff.register, evaluate.register, detect.register,
+            diff.register, evaluate.register, mapping.register, detect.register,
             sim.register_scene,
             semantic.register_corpus, semantic.register_model, bench.register, demo.register)
 

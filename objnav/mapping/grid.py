@@ -45,9 +45,6 @@ class PassableGrid:
         r0, r1, c0, c1 = window
         return np.asarray(self.occupied_cells[r0:r1, c0:c1])
 
-    def centre(self, row: int, col: int) -> tuple[float, float]:
-        return (self.origin + (col + 0.5) * self.resolution,
-                self.origin + (row + 0.5) * self.resolution)
 
     def known(self) -> npt.NDArray[np.bool_]:
         return np.asarray(self.occupied_cells | self.free_cells)

@@ -57,8 +57,8 @@ class SlamConfig:
     gate_px: float = 30.0
     min_inliers: int = 20
     # A solution further than this from the odometry's prediction is a mismatch, not motion.
-    max_jump_m: float = 0.3
-    max_jump_rad: float = 0.35
+    max_jump_m: float = 0.1
+    max_jump_rad: float = 0.1
     keyframe_distance_m: float = 0.3
     keyframe_angle_rad: float = math.radians(20.0)
     keyframe_min_inliers: int = 60

@@ -1,0 +1,101 @@
+"""Map evaluation: a sim log's last /map against the ground truth rasterised from its scene.
+
+The map frame is the robot's pose at its first SLAM frame; the ground-truth pose of that stamp
+places the map in the scene. Ground truth is the scene's free space for the robot's footprint
+(recorders.sim.reachability), the same notion as the map's passable cells (obstacles grown by
+the robot's radius): a cell is free where the robot's centre may be.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from objnav.mapping.grid import FREE, OCCUPIED
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from objnav.slam.geometry import matrix_from_pose
+from recorders.sim.episode import EpisodeConfig
+from recorders.sim.errors import SceneError, SimError
+from recorders.sim.reachability import free_space
+from recorders.sim.scene import parse_scene
+from replay.errors import ReplayError
+from replay.reader import LogReader
+
+
+@dataclass(frozen=True)
+class MapMetrics:
+    log: Path
+    stamp_s: float  # of the map evaluated (the last one)
+    cells: int  # known cells of the map
+    occupied_iou: float  # occupied cells, over the cells the map knows
+    free_precision: float  # of the map's free cells, the share truly free
+    occupied_precision: float
+    occupied_recall: float  # over the known cells
+    coverage: float  # share of the scene's free space the map has observed
+
+    def to_json(self) -> dict[str, Any]:
+        values = asdict(self)
+        values["log"] = str(self.log)
+        return values
+
+
+def _ratio(numerator: int, denominator: int) -> float:
+    return numerator / denominator if denominator else 0.0
+
+
+def evaluate_map(path: Path) -> MapMetrics:
+    with LogReader(path) as reader:
+        config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
+        if config_text is None or scene_text is None:
+            raise ReplayError(f"{path}: needs config.json and scene.toml attachments (a sim log)")
+        try:
+            config = EpisodeConfig.from_json(config_text.decode("utf-8"))
+            scene = parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml"))
+        except (SimError, SceneError) as err:
+            raise ReplayError(f"{path}: {err}") from None
+        grid = None
+        for message in reader.messages([Topic.MAP]):
+            grid = c.grid_from_msg(message.message)
+        first_slam = next(iter(reader.messages([Topic.SLAM_POSE])), None)
+        if grid is None or first_slam is None:
+            raise ReplayError(f"{path}: no {Topic.MAP} and {Topic.SLAM_POSE} (recorded without mapping)")
+        anchor_ns = c.pose_stamped_from_msg(first_slam.message).stamp_ns
+        start = next((c.pose_stamped_from_msg(m.message) for m in reader.messages([Topic.GROUND_TRUTH_POSE])
+                      if c.pose_stamped_from_msg(m.message).stamp_ns >= anchor_ns), None)
+        if start is None:
+            raise ReplayError(f"{path}: no {Topic.GROUND_TRUTH_POSE} at the first SLAM frame")
+    # free_space keeps half a cell more than the radius; the map grows obstacles by the radius.
+    truth = free_space(scene, config.robot.radius_m - grid.resolution / 2, grid.resolution)
+    world_from_map = matrix_from_pose(start.pose)
+    rows, cols = grid.cells.shape
+    x0, y0, _ = grid.origin.position
+    gx, gy = np.meshgrid(x0 + (np.arange(cols) + 0.5) * grid.resolution,
+                         y0 + (np.arange(rows) + 0.5) * grid.resolution)
+    wx = world_from_map[0, 0] * gx + world_from_map[0, 1] * gy + world_from_map[0, 3]
+    wy = world_from_map[1, 0] * gx + world_from_map[1, 1] * gy + world_from_map[1, 3]
+    t_rows = np.floor((wy - truth.origin[1]) / truth.resolution).astype(np.intp)
+    t_cols = np.floor((wx - truth.origin[0]) / truth.resolution).astype(np.intp)
+    inside = ((t_rows >= 0) & (t_rows < truth.free.shape[0])
+              & (t_cols >= 0) & (t_cols < truth.free.shape[1]))
+    truly_free = np.zeros(grid.cells.shape, dtype=bool)
+    truly_free[inside] = truth.free[t_rows[inside], t_cols[inside]]
+    known = grid.cells != -1
+    mapped_occupied = grid.cells == OCCUPIED
+    mapped_free = grid.cells == FREE
+    true_occupied = known & ~truly_free
+    both = int(np.count_nonzero(mapped_occupied & true_occupied))
+    # Free space observed: the scene's free cells the map covers, whichever way it called them.
+    observed = np.zeros(truth.free.shape, dtype=bool)
+    observed[t_rows[inside & known], t_cols[inside & known]] = True
+    return MapMetrics(
+        log=path, stamp_s=grid.stamp_ns / 1e9, cells=int(np.count_nonzero(known)),
+        occupied_iou=_ratio(both, int(np.count_nonzero(mapped_occupied | true_occupied))),
+        free_precision=_ratio(int(np.count_nonzero(mapped_free & truly_free)),
+                              int(np.count_nonzero(mapped_free))),
+        occupied_precision=_ratio(both, int(np.count_nonzero(mapped_occupied))),
+        occupied_recall=_ratio(both, int(np.count_nonzero(true_occupied))),
+        coverage=_ratio(int(np.count_nonzero(observed & truth.free)), int(np.count_nonzero(truth.free))))
