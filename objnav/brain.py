@@ -48,6 +48,9 @@ class BrainConfig:
     # (None: the planner grows its grid from depth points in the odometry frame).
     slam: SlamConfig | None = None
     mapping: MappingConfig | None = None
+    # Whether the policy navigates on the SLAM pose and the map's grid, or on the wheel odometry
+    # and a grid it grows from depth (SLAM and mapping still run and publish either way).
+    policy_on_map: bool = True
 
 
 # Headings (rad, left positive) whose free distance the brain measures, within the camera's view.
@@ -180,12 +183,13 @@ class Brain:
     def _on_odometry(self, message: Any, log_time_ns: int) -> list[Output]:
         raw = c.odometry_from_msg(message)
         outputs: list[Output] = []
-        odom = self._in_map(raw)
+        on_map = self.config.policy_on_map
+        odom = self._in_map(raw) if on_map else raw
         action = self.policy.act(Observation(
             stamp_ns=odom.stamp_ns, odom=odom, detections=self._detections,
             frame_stamp_ns=self._frame_stamp, front_clearance_m=self._clearance,
             intrinsics=self._intrinsics, clearance_profile=self._profile,
-            obstacles=self._take_points(odom), grid=self._map,
+            obstacles=self._take_points(odom), grid=self._map if on_map else None,
             positions=tuple(self._floor_position(d, odom) for d in self._detections)))
         saved = self._save_on_turn(odom)
         if saved is not None:
