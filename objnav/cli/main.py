@@ -10,6 +10,7 @@ from typing import NoReturn
 
 from objnav import __version__
 from objnav.cli import (
+    bags,
     bench,
     demo,
     detect,
@@ -31,7 +32,7 @@ EXIT_USAGE = 2
 
 # Every command group, in the order `objnav --help` lists them.
 COMMANDS = (info.register, log.register, record.register, replay.register, replay.register_resim,
-            diff.register, evaluate.register, mapping.register, detect.register,
+            diff.register, evaluate.register, mapping.register, detect.register, bags.register,
             sim.register_scene,
             semantic.register_corpus, semantic.register_model, bench.register, demo.register)
 
