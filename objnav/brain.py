@@ -50,7 +50,7 @@ class BrainConfig:
     mapping: MappingConfig | None = None
     # Whether the policy navigates on the SLAM pose and the map's grid, or on the wheel odometry
     # and a grid it grows from depth (SLAM and mapping still run and publish either way).
-    policy_on_map: bool = True
+    policy_on_map: bool = False
 
 
 # Headings (rad, left positive) whose free distance the brain measures, within the camera's view.
