@@ -30,8 +30,10 @@ from objnav.slam.geometry import (
     camera_in_base,
     invert,
     onto_ground_plane,
+    planar,
     rotation_angle,
     transform_points,
+    yaw_of,
 )
 
 
@@ -61,7 +63,7 @@ class SlamConfig:
     max_jump_rad: float = 0.1
     keyframe_distance_m: float = 0.3
     keyframe_angle_rad: float = math.radians(20.0)
-    keyframe_min_inliers: int = 60
+    keyframe_min_inliers: int = 40
     local_map_keyframes: int = 3
     # Older keyframes within this distance and angle of the predicted pose join the local map.
     revisit_keyframes: int = 3
@@ -70,6 +72,24 @@ class SlamConfig:
     # Frames lost in a row before a new keyframe is anchored at the odometry's pose.
     reanchor_after: int = 3
     ground_plane: bool = True  # the robot drives on a floor: keep z, roll and pitch at zero
+    # Online calibration of the wheel odometry's scales (turns, distances) while tracking.
+    calibrate_odometry: bool = True
+    calibration_min_turn_rad: float = 0.05
+    calibration_min_move_m: float = 0.02
+    calibration_min_evidence_rad2: float = 0.5
+    calibration_min_evidence_m2: float = 0.05
+    calibration_bounds: tuple[float, float] = (0.8, 1.2)
+    calibration_min_inliers: int = 20  # fixes with fewer inliers do not teach the calibration
+    # Fusion of each visual fix with the odometry's prediction (a scalar Kalman update per axis).
+    # Odometry noise per step: a floor plus a share of the step; a fix's noise shrinks with the
+    # square root of its inliers. Off: the visual fix replaces the prediction.
+    fuse_odometry: bool = True
+    odometry_noise_m: float = 0.002
+    odometry_noise_per_m: float = 0.03
+    odometry_noise_rad: float = 0.002
+    odometry_noise_per_rad: float = 0.04
+    fix_noise_m: float = 0.15  # at one inlier; divided by sqrt(inliers)
+    fix_noise_rad: float = 0.1
     camera_height_m: float = 0.8
     camera_pitch_rad: float = 0.26
 
@@ -109,6 +129,43 @@ class _State:
     keyframes: list[Keyframe] = field(default_factory=list)
     lost_frames: int = 0
     lost: bool = False
+    calibration: _OdometryCalibration = field(default_factory=lambda: _OdometryCalibration())
+    # Variances of the pose estimate (m^2 per axis, rad^2), grown by odometry steps and shrunk
+    # by visual fixes: how much a new fix should move the estimate.
+    position_variance: float = 0.0
+    heading_variance: float = 0.0
+
+
+@dataclass
+class _OdometryCalibration:
+    """Least-squares scale of the wheel odometry's turns and distances against the visual
+    odometry's, from frames tracked back to back: wheels slip and their radii are off by a few
+    per cent, which is what a lost stretch through a turn otherwise carries into the map."""
+
+    turn_product: float = 0.0  # sum of visual turn x odometry turn
+    turn_square: float = 0.0
+    move_product: float = 0.0
+    move_square: float = 0.0
+
+    def observe(self, odometry_step: Matrix, visual_step: Matrix, config: SlamConfig) -> None:
+        turn_o, turn_v = yaw_of(odometry_step), yaw_of(visual_step)
+        if abs(turn_o) > config.calibration_min_turn_rad:
+            self.turn_product += turn_v * turn_o
+            self.turn_square += turn_o * turn_o
+        move_o = float(np.hypot(odometry_step[0, 3], odometry_step[1, 3]))
+        move_v = float(np.hypot(visual_step[0, 3], visual_step[1, 3]))
+        if move_o > config.calibration_min_move_m:
+            self.move_product += move_v * move_o
+            self.move_square += move_o * move_o
+
+    def scales(self, config: SlamConfig) -> tuple[float, float]:
+        """(distance scale, turn scale), 1 until there is enough evidence, within the bounds."""
+        low, high = config.calibration_bounds
+        move = (self.move_product / self.move_square
+                if self.move_square > config.calibration_min_evidence_m2 else 1.0)
+        turn = (self.turn_product / self.turn_square
+                if self.turn_square > config.calibration_min_evidence_rad2 else 1.0)
+        return min(high, max(low, move)), min(high, max(low, turn))
 
 
 class RgbdOdometry:
@@ -137,6 +194,7 @@ class RgbdOdometry:
         state = self._state
         keypoints, descriptors = self._features(rgb)
         predicted = self._predict(odom)
+        previous_odom, previous_pose, was_lost = state.odom, state.base_pose, state.lost
         state.odom = odom
         if state.base_pose is None:
             return self._finish(stamp_ns, TrackingStatus.INITIALISED, predicted, 0, 0,
@@ -150,6 +208,13 @@ class RgbdOdometry:
                                 keypoints, descriptors, depth_mm, intrinsics, force_keyframe=reanchor)
         status = TrackingStatus.RECOVERED if state.lost else TrackingStatus.TRACKING
         state.lost, state.lost_frames = False, 0
+        if (self.config.calibrate_odometry and not was_lost and odom is not None
+                and inliers >= self.config.calibration_min_inliers
+                and previous_odom is not None and previous_pose is not None):
+            state.calibration.observe(invert(previous_odom) @ odom, invert(previous_pose) @ solved,
+                                      self.config)
+        if self.config.fuse_odometry and odom is not None and self.config.ground_plane:
+            solved = self._fuse(predicted, solved, inliers)
         return self._finish(stamp_ns, status, solved, matches, inliers, keypoints, descriptors,
                             depth_mm, intrinsics, force_keyframe=False)
 
@@ -178,7 +243,30 @@ class RgbdOdometry:
             return np.eye(4)
         if odom is None or state.odom is None:
             return state.base_pose
-        return np.asarray(state.base_pose @ invert(state.odom) @ odom)
+        step = invert(state.odom) @ odom
+        config = self.config
+        moved = float(np.hypot(step[0, 3], step[1, 3]))
+        state.position_variance += (config.odometry_noise_m + config.odometry_noise_per_m * moved) ** 2
+        state.heading_variance += (config.odometry_noise_rad
+                                   + config.odometry_noise_per_rad * abs(yaw_of(step))) ** 2
+        if self.config.calibrate_odometry:
+            move, turn = state.calibration.scales(self.config)
+            step = planar(float(step[0, 3]) * move, float(step[1, 3]) * move, yaw_of(step) * turn)
+        return np.asarray(state.base_pose @ step)
+
+    def _fuse(self, predicted: Matrix, fix: Matrix, inliers: int) -> Matrix:
+        """The prediction moved toward the visual fix by the Kalman gain of each axis."""
+        state, config = self._state, self.config
+        fix_position = (config.fix_noise_m ** 2) / inliers
+        fix_heading = (config.fix_noise_rad ** 2) / inliers
+        gain_position = state.position_variance / (state.position_variance + fix_position)
+        gain_heading = state.heading_variance / (state.heading_variance + fix_heading)
+        state.position_variance *= 1.0 - gain_position
+        state.heading_variance *= 1.0 - gain_heading
+        offset = invert(predicted) @ fix
+        return np.asarray(predicted @ planar(float(offset[0, 3]) * gain_position,
+                                             float(offset[1, 3]) * gain_position,
+                                             yaw_of(offset) * gain_heading))
 
     def _solve(self, keypoints: tuple[cv2.KeyPoint, ...], descriptors: npt.NDArray[np.uint8] | None,
                predicted: Matrix, intrinsics: Intrinsics) -> tuple[int, Matrix | None, int]:

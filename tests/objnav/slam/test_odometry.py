@@ -45,13 +45,21 @@ def test_a_known_motion_is_recovered_from_rendered_frames(move: tuple[float, flo
     truth = relative(START, end)
     # The wheel odometry is 20 % and 3 degrees off; the images must correct it.
     wrong = planar(truth[0, 3] * 1.2, truth[1, 3] * 1.2, yaw_of(truth) + math.radians(3))
-    odometry = RgbdOdometry(SlamConfig())
+    # The visual fix alone (no fusion with the odometry's prediction).
+    odometry = RgbdOdometry(SlamConfig(fuse_odometry=False))
     assert odometry.track(0, *first, intrinsics, np.eye(4)).status is TrackingStatus.INITIALISED
     result = odometry.track(1, *second, intrinsics, wrong)
     assert result.status is TrackingStatus.TRACKING and result.inliers >= 40
     error = invert(truth) @ result.base_pose
     assert np.linalg.norm(error[:3, 3]) < 0.02
     assert rotation_angle(error) < math.radians(0.7)
+    # Fused, the estimate moves from the prediction toward the fix by the Kalman gain: part way.
+    fused = RgbdOdometry(SlamConfig())
+    fused.track(0, *first, intrinsics, np.eye(4))
+    blended = fused.track(1, *second, intrinsics, wrong).base_pose
+    prediction_error = abs(yaw_of(invert(truth) @ wrong))
+    blended_error = abs(yaw_of(invert(truth) @ blended))
+    assert 0.0 < blended_error < prediction_error - math.radians(0.5)
 
 
 def tum_frame(name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -112,3 +120,20 @@ def test_bad_input_is_a_slam_error(tmp_path: Path) -> None:
     with pytest.raises(SlamError, match="not registered"):
         RgbdOdometry().track(0, np.zeros((24, 32, 3), np.uint8), np.zeros((12, 16), np.uint16),
                              intrinsics)
+
+
+def test_the_odometry_calibration_learns_the_wheels_scale() -> None:
+    from objnav.slam.odometry import _OdometryCalibration
+
+    config = SlamConfig()
+    calibration = _OdometryCalibration()
+    assert calibration.scales(config) == (1.0, 1.0)  # no evidence yet
+    for k in range(40):
+        turn, move = 0.3 * (-1) ** k, 0.05
+        # The wheels report 10 % more turn and 5 % less distance than the camera sees.
+        calibration.observe(planar(move * 0.95, 0.0, turn * 1.1), planar(move, 0.0, turn), config)
+    distance, heading = calibration.scales(config)
+    assert heading == pytest.approx(1 / 1.1) and distance == pytest.approx(1 / 0.95)
+    for _ in range(20):
+        calibration.observe(planar(0.0, 0.0, 0.5), planar(0.0, 0.0, 1.5), config)
+    assert calibration.scales(config)[1] == config.calibration_bounds[1]  # bounded
