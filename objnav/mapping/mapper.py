@@ -20,7 +20,9 @@ from objnav.slam.geometry import Matrix, depth_cloud, transform_points
 @dataclass(frozen=True)
 class MappingConfig:
     resolution_m: float = 0.05  # octree voxels and grid cells
-    max_range_m: float = 5.0  # sensor range used for the map: further readings only clear space
+    # Sensor range used for the map (further readings only clear space): the depth noise grows
+    # with the square of the distance, and beyond 3.5 m it smears walls over several cells.
+    max_range_m: float = 3.5
     pixel_stride: int = 2  # at 320x240; scaled with the width
     # The robot's height band: voxels between these heights block it.
     band_min_m: float = 0.1
