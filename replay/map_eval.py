@@ -1,19 +1,26 @@
 """Map evaluation: a sim log's last /map against the ground truth rasterised from its scene.
 
-The map frame is the robot's pose at its first SLAM frame; the ground-truth pose of that stamp
-places the map in the scene. Ground truth is the scene's free space for the robot's footprint
-(recorders.sim.reachability), the same notion as the map's passable cells (obstacles grown by
-the robot's radius): a cell is free where the robot's centre may be.
+The map is placed in the scene the way trajectory evaluation places the SLAM trajectory: by the
+SE(3) alignment (Umeyama) of /slam/pose onto /ground_truth/pose (``Anchor.ALIGNED``), or by the
+ground-truth pose at the first SLAM frame, where the map frame starts (``Anchor.FIRST_POSE``:
+stricter, it also counts the drift of the whole map). Ground truth is the scene's free space
+for the robot's footprint (recorders.sim.reachability), the same notion as the map's passable
+cells (obstacles grown by the robot's radius): a cell is free where the robot's centre may be.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from objnav.evaluation.align import AlignmentMethod, align
+from objnav.evaluation.associate import associate
+from objnav.evaluation.errors import EvaluationError
 from objnav.mapping.grid import FREE, OCCUPIED
 from objnav.messages import Topic
 from objnav.messages import convert as c
@@ -23,7 +30,13 @@ from recorders.sim.errors import SceneError, SimError
 from recorders.sim.reachability import free_space
 from recorders.sim.scene import parse_scene
 from replay.errors import ReplayError
+from replay.poses import read_poses
 from replay.reader import LogReader
+
+
+class Anchor(StrEnum):
+    ALIGNED = "aligned"
+    FIRST_POSE = "first"
 
 
 @dataclass(frozen=True)
@@ -36,10 +49,12 @@ class MapMetrics:
     occupied_precision: float
     occupied_recall: float  # over the known cells
     coverage: float  # share of the scene's free space the map has observed
+    anchor: Anchor = Anchor.ALIGNED
 
     def to_json(self) -> dict[str, Any]:
         values = asdict(self)
         values["log"] = str(self.log)
+        values["anchor"] = self.anchor.value
         return values
 
 
@@ -47,7 +62,21 @@ def _ratio(numerator: int, denominator: int) -> float:
     return numerator / denominator if denominator else 0.0
 
 
-def evaluate_map(path: Path) -> MapMetrics:
+def _world_from_map(path: Path, anchor: Anchor, start: c.StampedPose) -> npt.NDArray[np.float64]:
+    if anchor is Anchor.FIRST_POSE:
+        return matrix_from_pose(start.pose)
+    gt = read_poses(path, Topic.GROUND_TRUTH_POSE.value)
+    est = read_poses(path, Topic.SLAM_POSE.value)
+    matches = associate(gt, est)
+    alignment = align(est.positions[matches.est_index], gt.positions[matches.gt_index],
+                      AlignmentMethod.SE3, source=str(path))
+    transform = np.eye(4)
+    transform[:3, :3] = alignment.rotation
+    transform[:3, 3] = alignment.translation
+    return transform
+
+
+def evaluate_map(path: Path, anchor: Anchor = Anchor.ALIGNED) -> MapMetrics:
     with LogReader(path) as reader:
         config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
         if config_text is None or scene_text is None:
@@ -70,7 +99,10 @@ def evaluate_map(path: Path) -> MapMetrics:
             raise ReplayError(f"{path}: no {Topic.GROUND_TRUTH_POSE} at the first SLAM frame")
     # free_space keeps half a cell more than the radius; the map grows obstacles by the radius.
     truth = free_space(scene, config.robot.radius_m - grid.resolution / 2, grid.resolution)
-    world_from_map = matrix_from_pose(start.pose)
+    try:
+        world_from_map = _world_from_map(path, anchor, start)
+    except EvaluationError as err:
+        raise ReplayError(f"{path}: {err}") from None
     rows, cols = grid.cells.shape
     x0, y0, _ = grid.origin.position
     gx, gy = np.meshgrid(x0 + (np.arange(cols) + 0.5) * grid.resolution,
@@ -98,4 +130,5 @@ def evaluate_map(path: Path) -> MapMetrics:
                               int(np.count_nonzero(mapped_free))),
         occupied_precision=_ratio(both, int(np.count_nonzero(mapped_occupied))),
         occupied_recall=_ratio(both, int(np.count_nonzero(true_occupied))),
-        coverage=_ratio(int(np.count_nonzero(observed & truth.free)), int(np.count_nonzero(truth.free))))
+        coverage=_ratio(int(np.count_nonzero(observed & truth.free)), int(np.count_nonzero(truth.free))),
+        anchor=anchor)

@@ -31,18 +31,23 @@ def register(commands: Any) -> None:
         "map", help="the map's grid against the scene: occupied IoU, free precision, coverage",
         description="Compares each sim log's last /map with the ground truth rasterised from its "
                     "scene (free where the robot's centre may be, the map's own notion of "
-                    "passable), placed by the ground-truth pose at the first SLAM frame. Over the "
+                    "passable), placed by the SE(3) alignment of the SLAM trajectory onto the ground "
+                    "truth (or --anchor first: the true pose at the first SLAM frame). Over the "
                     "cells the map knows: IoU, precision and recall of occupied cells, precision of "
                     "free cells; coverage is the share of the scene's free space the map observed.")
     grid.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    grid.add_argument("--anchor", choices=["aligned", "first"], default="aligned",
+                      help="place the map by the SE(3) alignment of /slam/pose onto the ground "
+                           "truth (default, as trajectory evaluation does), or by the true pose "
+                           "at the first SLAM frame (also counts the whole map's drift)")
     grid.add_argument("--json", action="store_true")
     grid.set_defaults(run=run_map)
 
 
 def run_map(args: argparse.Namespace) -> int:
-    from replay.map_eval import evaluate_map
+    from replay.map_eval import Anchor, evaluate_map
 
-    metrics = [evaluate_map(path) for path in args.logs]
+    metrics = [evaluate_map(path, Anchor(args.anchor)) for path in args.logs]
     if args.json:
         print(json.dumps([m.to_json() for m in metrics], indent=2))
         return 0

@@ -12,7 +12,7 @@ from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, Localisation, run_episode
 from replay.bench_slam import measure_plan
-from replay.map_eval import evaluate_map
+from replay.map_eval import Anchor, evaluate_map
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +43,9 @@ def test_map_evaluation_scores_the_grid_against_the_scene(mapped_log: Path) -> N
     assert metrics.cells > 500
     assert 0.3 < metrics.occupied_iou <= 1.0 and metrics.free_precision > 0.6
     assert 0.0 < metrics.coverage < 0.5  # 12 s see a small part of the apartment
+    first = evaluate_map(mapped_log, Anchor.FIRST_POSE)
+    assert first.anchor is Anchor.FIRST_POSE and first.to_json()["anchor"] == "first"
+    assert first.cells == metrics.cells and 0.3 < first.occupied_iou <= 1.0
 
 
 def test_logs_without_a_map_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
