@@ -1,4 +1,9 @@
-"""`objnav bench sim`: real-time factor of simulation + oracle detection + recording, per stage."""
+"""`objnav bench sim`: real-time factor of simulation + oracle detection + recording, per stage.
+
+The target rows run the brain on the wheel odometry, so that they measure the simulator loop;
+one more row runs the full brain (SLAM and mapping too), whose own costs `objnav bench slam`
+breaks down.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from pathlib import Path
 
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, EpisodeResult, run_episode
+from recorders.sim.episode import EpisodeConfig, EpisodeResult, Localisation, run_episode
 
 TARGET_RTF = 10.0
 
@@ -28,6 +33,11 @@ class SimBenchRow:
     height: int
     result: EpisodeResult
     log_bytes: int
+    full_brain: bool = False
+
+    @property
+    def label(self) -> str:
+        return f"{self.width}x{self.height}" + (" + SLAM + mapping" if self.full_brain else "")
 
 
 @dataclass
@@ -49,7 +59,7 @@ class SimBenchResult:
             f"objnav bench sim: apartment, random search, {c.sim_seconds:.0f} sim s, camera "
             f"{c.camera_rate_hz:g} Hz, control 10 Hz, one process (one core)",
             "",
-            "| resolution | real-time factor | wall s | render | brain (detect + policy) | record "
+            "| resolution | real-time factor | wall s | render | brain | record "
             "| robot | other | log MB/sim s |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
@@ -59,7 +69,7 @@ class SimBenchResult:
             other = max(0.0, r.wall_s - sum(stages.values()))
             share = {k: v / r.wall_s for k, v in stages.items()}
             lines.append(
-                f"| {row.width}x{row.height} | {r.real_time_factor:.1f}x | {r.wall_s:.1f} | "
+                f"| {row.label} | {r.real_time_factor:.1f}x | {r.wall_s:.1f} | "
                 f"{share['render']:.0%} | {share['brain']:.0%} | {share['record']:.0%} | "
                 f"{share['physics']:.0%} | {other / r.wall_s:.0%} | "
                 f"{row.log_bytes / 1e6 / r.time_s:.2f} |")
@@ -72,12 +82,15 @@ class SimBenchResult:
 def run_sim_bench(config: SimBenchConfig) -> SimBenchResult:
     result = SimBenchResult(config)
     with tempfile.TemporaryDirectory(prefix="objnav-bench-sim-", dir=config.directory) as tmp:
-        for width, height in config.resolutions:
+        runs = [(w, h, False) for w, h in config.resolutions] + [(*config.resolutions[0], True)]
+        for width, height, full in runs:
             episode = EpisodeConfig(seed=config.seed, max_time_s=config.sim_seconds,
                                     camera_rate_hz=config.camera_rate_hz,
-                                    camera=replace(CameraConfig(), width=width, height=height))
-            path = Path(tmp) / f"{width}x{height}.mcap"
+                                    camera=replace(CameraConfig(), width=width, height=height),
+                                    localisation=Localisation.SLAM if full else Localisation.ODOMETRY,
+                                    mapping=full)
+            path = Path(tmp) / f"{width}x{height}{'-full' if full else ''}.mcap"
             with LogWriter(path) as writer:
                 outcome = run_episode(episode, writer)
-            result.rows.append(SimBenchRow(width, height, outcome, path.stat().st_size))
+            result.rows.append(SimBenchRow(width, height, outcome, path.stat().st_size, full))
     return result
