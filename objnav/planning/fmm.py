@@ -30,12 +30,29 @@ class Plan:
 
 class FastMarchingPlanner:
     def __init__(self, grid: PlanningGrid, robot_radius_m: float = 0.18, margin_m: float = 2.0,
-                 lookahead_m: float = 0.5, clearance_m: float = 0.35) -> None:
+                 lookahead_m: float = 0.5, clearance_m: float = 0.35,
+                 max_projection_m: float = 1.0) -> None:
         self.grid = grid
         self.robot_radius_m = robot_radius_m
         self.margin_m = margin_m
         self.lookahead_m = lookahead_m
         self.clearance_m = clearance_m  # speed drops inside this distance of obstacles
+        # A goal in blocked cells moves to the nearest reachable cell within this distance.
+        self.max_projection_m = max_projection_m
+
+    def _project(self, blocked: np.ndarray, near_start: np.ndarray,
+                 to_goal: np.ndarray) -> tuple[int, int] | None:
+        """The cell nearest the goal among those connected to the start, if near enough."""
+        regions, _ = ndimage.label(~blocked)
+        start_regions = np.unique(regions[near_start & ~blocked])
+        reachable = np.isin(regions, start_regions[start_regions > 0])
+        if not np.any(reachable):
+            return None
+        distance = np.where(reachable, to_goal, np.inf)
+        cell = np.unravel_index(int(np.argmin(distance)), distance.shape)
+        if distance[cell] > self.max_projection_m:
+            return None
+        return int(cell[0]), int(cell[1])
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float],
              goal_radius_m: float) -> Plan:
@@ -70,9 +87,14 @@ class FastMarchingPlanner:
         gx, gy = np.meshgrid(xs, ys)
         near_start = np.hypot(gx - start[0], gy - start[1]) < self.robot_radius_m + res
         blocked &= ~near_start  # the robot is where it is, even if noise put a hit there
-        goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= goal_radius_m
+        to_goal = np.hypot(gx - goal[0], gy - goal[1])
+        goal_zone = to_goal <= goal_radius_m
         if not np.any(goal_zone & ~blocked):
-            goal_zone = np.hypot(gx - goal[0], gy - goal[1]) <= goal_radius_m + 0.5
+            # A goal on a table or against a wall: the nearest cell the robot can reach instead.
+            projected = self._project(blocked, near_start, to_goal)
+            if projected is None:
+                return Plan(PlanStatus.UNREACHABLE)
+            goal_zone = np.hypot(gx - gx[projected], gy - gy[projected]) <= res * 1.5
         phi = np.ma.MaskedArray(np.where(goal_zone, -1.0, 1.0), mask=blocked)
         speed = np.clip((distance + grid.inflated_m) / self.clearance_m, 0.05, 1.0)
         try:

@@ -62,3 +62,20 @@ def test_the_path_descends_the_travel_time_through_the_door_clear_of_the_wall() 
     assert near_wall.min() > 0.18
     steps = [math.dist(a, b) for a, b in itertools.pairwise(plan.path)]
     assert max(steps) < 0.35  # a continuous path (a vertex every 4 cells), not jumps
+
+
+def test_a_goal_on_a_table_is_projected_to_the_nearest_reachable_cell() -> None:
+    grid = ObstacleGrid()
+    xs, ys = np.meshgrid(np.arange(1.0, 2.0, 0.02), np.arange(-0.4, 0.4, 0.02))
+    table = np.column_stack([xs.ravel(), ys.ravel()])
+    grid.add(table)
+    grid.add(table)
+    plan = FastMarchingPlanner(grid, robot_radius_m=0.18).plan((-1.0, 0.0), (1.5, 0.0), 0.3)
+    assert plan.status is PlanStatus.OK
+    end = plan.path[-2]  # the last cell of the descent, before the goal itself
+    # Beside the table's long side, the nearest place clear of it by the robot's radius.
+    assert 1.0 < end[0] < 2.0 and 0.58 < abs(end[1]) < 0.7
+    assert math.dist(end, (1.5, 0.0)) < 0.7
+    # Too deep inside an obstacle to stand in for it: unreachable.
+    far = FastMarchingPlanner(grid, robot_radius_m=0.18, max_projection_m=0.3)
+    assert far.plan((-1.0, 0.0), (1.5, 0.0), 0.3).status is PlanStatus.UNREACHABLE
