@@ -1,14 +1,33 @@
-"""Many logs at once: verify (or replay) each in a process pool, results as one table."""
+"""Many logs at once: verify each on a process pool or on Ray, results as one table.
+
+Logs are paths or URLs (``replay.sources``); each worker fetches its own, except those of a
+filesystem that lives in this process (``memory://``), which are fetched here first. Rows come
+back in the order the logs were given, whatever order the workers finish in, and are the same
+whichever engine ran them.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
-from collections.abc import Callable, Sequence
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 
 from objnav.errors import ObjnavError
+from replay.errors import ReplayError
+from replay.sources import IN_PROCESS_SCHEMES, download, fetched, is_local, local_path, scheme_of
+
+RAY_EXTRA = "objnav[ray]"
+
+
+class BatchEngine(StrEnum):
+    PROCESS = "process"  # concurrent.futures on this machine
+    RAY = "ray"  # a Ray cluster: the one ray.init() finds, else a local one
 
 
 @dataclass(frozen=True)
@@ -26,21 +45,24 @@ class BatchRow:
     error: str
 
 
-def verify_one(path: str) -> BatchRow:
-    """Replay and verify one log (run in a worker process)."""
-    from replay.engine import replay_log, verify
+def _verify_at(location: str, name: str) -> BatchRow:
+    """Replay and verify the log at ``location`` (a local path or a URL), reported as ``name``."""
+    from replay.engine import recorded_start, replay_log, verify
     from replay.reader import LogReader
 
     try:
-        with LogReader(path, quiet=True) as reader:
-            result = replay_log(reader)
+        with fetched(location) as path, LogReader(path, quiet=True) as reader:
+            result = replay_log(reader, start_ns=recorded_start(reader))
             report = verify(reader, result)
             duration = (reader.index.end_ns - reader.index.start_ns) / 1e9
     except ObjnavError as err:
-        return BatchRow(path, "error", 0, 0, 0, 0, 0, None, "", 0.0, str(err))
+        message = str(err)
+        if location != name:  # name the log as given, not where it was fetched to
+            message = message.replace(location, name)
+        return BatchRow(name, "error", 0, 0, 0, 0, 0, None, "", 0.0, message)
     first = report.first
     return BatchRow(
-        log=path, status="identical" if report.identical else "diverged",
+        log=name, status="identical" if report.identical else "diverged",
         inputs=result.inputs, outputs=len(result.outputs),
         mismatched=sum(t.mismatched for t in report.topics),
         missing=sum(t.missing for t in report.topics),
@@ -50,25 +72,94 @@ def verify_one(path: str) -> BatchRow:
         duration_s=duration, error="")
 
 
-def verify_many(paths: Sequence[str | os.PathLike[str]], workers: int = 1,
-                progress: Callable[[int], None] | None = None) -> list[BatchRow]:
-    """Rows in the order of ``paths``, whatever order the workers finish in."""
-    names = [str(p) for p in paths]
+def verify_one(source: str) -> BatchRow:
+    """Replay and verify one log, given by path or URL."""
+    return _verify_at(source, source)
+
+
+@contextlib.contextmanager
+def _dispatchable(names: Sequence[str]) -> Iterator[list[tuple[str, str]]]:
+    """(location a worker can read, name as given) per log: local paths made absolute (a worker
+    may start elsewhere), in-process URLs fetched into a temporary folder."""
+    with tempfile.TemporaryDirectory(prefix="objnav-batch-") as folder:
+        jobs = []
+        for i, name in enumerate(names):
+            if is_local(name):
+                jobs.append((str(local_path(name).absolute()), name))
+            elif scheme_of(name) in IN_PROCESS_SCHEMES:
+                target = Path(folder) / f"{i}.mcap"
+                try:
+                    download(name, target)
+                except ObjnavError:
+                    jobs.append((name, name))  # the worker meets the same error and reports it
+                    continue
+                jobs.append((str(target), name))
+            else:
+                jobs.append((name, name))
+        yield jobs
+
+
+def _rows_process(jobs: list[tuple[str, str]], workers: int,
+                  progress: Callable[[int], None] | None) -> list[BatchRow]:
+    rows = []
     if workers <= 1:
-        rows = []
-        for name in names:
-            rows.append(verify_one(name))
+        for location, name in jobs:
+            rows.append(_verify_at(location, name))
             if progress is not None:
                 progress(1)
         return rows
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(verify_one, name) for name in names]
-        rows = []
+        futures = [pool.submit(_verify_at, location, name) for location, name in jobs]
         for future in futures:
             rows.append(future.result())
             if progress is not None:
                 progress(1)
     return rows
+
+
+def _rows_ray(jobs: list[tuple[str, str]], workers: int,
+              progress: Callable[[int], None] | None) -> list[BatchRow]:
+    try:
+        import ray  # type: ignore[import-not-found]  # an optional extra
+    except ImportError:
+        raise ReplayError(f"--engine ray needs Ray, the optional extra {RAY_EXTRA} "
+                          f"(pip install '{RAY_EXTRA}')") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        # A local cluster of as many CPUs as workers; quiet, since its logs are not ours.
+        ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False,
+                 logging_level=logging.ERROR)
+    try:
+        task = ray.remote(num_cpus=1)(_verify_at)
+        pending = [task.remote(location, name) for location, name in jobs]
+        rows = []
+        for reference in pending:
+            row = ray.get(reference)
+            if not isinstance(row, BatchRow):
+                raise ReplayError(f"Ray returned {type(row).__name__}, not a batch row")
+            rows.append(row)
+            if progress is not None:
+                progress(1)
+        return rows
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+ENGINES: dict[BatchEngine, Callable[[list[tuple[str, str]], int, Callable[[int], None] | None],
+                                    list[BatchRow]]] = {
+    BatchEngine.PROCESS: _rows_process,
+    BatchEngine.RAY: _rows_ray,
+}
+
+
+def verify_many(sources: Sequence[str | os.PathLike[str]], workers: int = 1,
+                progress: Callable[[int], None] | None = None,
+                engine: BatchEngine = BatchEngine.PROCESS) -> list[BatchRow]:
+    """Rows in the order of ``sources``, whatever order the workers finish in."""
+    names = [os.fspath(s) for s in sources]
+    with _dispatchable(names) as jobs:
+        return ENGINES[engine](jobs, workers, progress)
 
 
 def write_table(rows: Sequence[BatchRow], path: Path, *, overwrite: bool = False) -> None:

@@ -1,15 +1,24 @@
-"""`objnav bench nav`: the paper's protocol (Table 2) in objnav's apartment — every strategy and
-target over seeded trials, each episode recorded, evaluated from its log, and tabulated next to
-the paper's numbers."""
+"""`objnav bench nav`: the paper's protocol (Table 2) — every strategy and target over seeded
+trials, each episode recorded, evaluated from its log, and tabulated next to the paper's
+numbers; one row per episode for CSV or Parquet, and a picture of the trajectories per strategy
+(the paper's Figure 11)."""
 
 from __future__ import annotations
 
+import csv
+import io
+import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from objnav.policy import Strategy
+from replay.errors import ReplayError
+
+if TYPE_CHECKING:
+    from recorders.sim.scene import Scene
 
 # Table 2 of the paper: (strategy, target) -> (mean time s or None for timeout, distance m, success)
 PAPER_TABLE_2: dict[tuple[str, str], tuple[float | None, float, float]] = {
@@ -24,6 +33,23 @@ PAPER_TABLE_2: dict[tuple[str, str], tuple[float | None, float, float]] = {
     ("semantic", "teddy bear"): (89.18, 19.26, 1.0),
 }
 TARGETS = ("cup", "keyboard", "teddy bear", "mouse")
+STRATEGIES = tuple(s.value for s in Strategy)
+DEFAULT_SCENE = "apartment"
+# Generated scenes for --scenes generated:K start at this seed: the default model was trained
+# on scenes from seed 1000 and is evaluated on scenes from seed 2000, so these are unseen.
+GENERATED_FIRST_SEED = 3000
+# Trajectory points kept per episode for the pictures (every n-th control step).
+TRAJECTORY_STRIDE = 5
+
+ROW_COLUMNS = ("scene", "strategy", "target", "trial", "seed", "success", "time_s", "distance_m",
+               "shortest_m", "spl", "soft_spl", "distance_to_goal_m", "cause", "target_seen",
+               "decisions", "saved_frames", "log")
+
+
+@dataclass(frozen=True)
+class BenchScene:
+    label: str  # how tables and file names call it
+    scene: str  # what EpisodeConfig.scene takes: a name from datasets/scenes or a path
 
 
 @dataclass(frozen=True)
@@ -33,6 +59,8 @@ class Trial:
     seed: int
     log: str
     max_time_s: float
+    scene: str = DEFAULT_SCENE
+    scene_label: str = DEFAULT_SCENE
 
 
 @dataclass(frozen=True)
@@ -43,6 +71,103 @@ class TrialResult:
     path_m: float
     spl: float
     soft_spl: float
+    shortest_m: float = math.inf
+    distance_to_goal_m: float = math.inf
+    cause: str = ""
+    target_seen: bool = False
+    decisions: int = 0
+    saved_frames: int = 0
+    trajectory: tuple[tuple[float, float], ...] = ()
+
+    def row(self) -> dict[str, object]:
+        def num(v: float) -> float | None:
+            return round(v, 4) if math.isfinite(v) else None
+
+        t = self.trial
+        return {"scene": t.scene_label, "strategy": t.strategy, "target": t.target,
+                "trial": t.seed, "seed": t.seed, "success": self.success,
+                "time_s": num(self.time_s), "distance_m": num(self.path_m),
+                "shortest_m": num(self.shortest_m), "spl": num(self.spl),
+                "soft_spl": num(self.soft_spl), "distance_to_goal_m": num(self.distance_to_goal_m),
+                "cause": self.cause, "target_seen": self.target_seen, "decisions": self.decisions,
+                "saved_frames": self.saved_frames, "log": t.log}
+
+
+@dataclass(frozen=True)
+class NavBenchConfig:
+    strategies: tuple[str, ...] = STRATEGIES
+    targets: tuple[str, ...] = TARGETS
+    trials: int = 10
+    out_dir: Path = Path("runs/bench-nav")
+    workers: int = 1
+    max_time_s: float = 300.0
+    scenes: tuple[BenchScene, ...] = (BenchScene(DEFAULT_SCENE, DEFAULT_SCENE),)
+
+    def __post_init__(self) -> None:
+        unknown = [s for s in self.strategies if s not in STRATEGIES]
+        if unknown:
+            raise ReplayError(f"unknown strategy {unknown[0]!r} (known: {', '.join(STRATEGIES)})")
+        if not self.strategies or not self.targets or not self.scenes:
+            raise ReplayError("the benchmark needs at least one strategy, target and scene")
+        if self.trials <= 0:
+            raise ReplayError(f"trials must be positive, got {self.trials}")
+
+
+@dataclass
+class NavBenchResult:
+    results: list[TrialResult]
+    # (scene, target) pairs left out because the scene has no such target.
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+
+
+def parse_list(text: str, what: str) -> tuple[str, ...]:
+    """A comma-separated list (spaces round the items ignored), with no empty items."""
+    items = tuple(item.strip() for item in text.split(","))
+    if not items or any(not item for item in items):
+        raise ReplayError(f"{what}: {text!r} is not a comma-separated list")
+    return items
+
+
+def parse_scenes(text: str) -> tuple[BenchScene, ...]:
+    """``generated:K`` (K generated apartments the model never saw), or scene names or paths."""
+    if text.startswith("generated:"):
+        count = text.removeprefix("generated:")
+        if not count.isdigit() or int(count) <= 0:
+            raise ReplayError(f"--scenes {text!r}: K in generated:K must be a positive integer")
+        seeds = range(GENERATED_FIRST_SEED, GENERATED_FIRST_SEED + int(count))
+        return tuple(BenchScene(f"generated-{seed}", f"generated:{seed}") for seed in seeds)
+    return tuple(BenchScene(Path(name).stem, name) for name in parse_list(text, "--scenes"))
+
+
+def _materialise(scene: BenchScene, out_dir: Path) -> BenchScene:
+    """A generated scene written to ``out_dir/scenes`` (the episodes take a path)."""
+    if not scene.scene.startswith("generated:"):
+        return scene
+    from recorders.sim.generator import generate_scene
+    from recorders.sim.scene import dump_scene
+
+    seed = int(scene.scene.removeprefix("generated:"))
+    folder = out_dir / "scenes"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{scene.label}.toml"
+    text = dump_scene(generate_scene(seed))
+    if not path.exists() or path.read_text() != text:
+        partial = path.with_name(f".{path.name}.partial")
+        partial.write_text(text)
+        partial.replace(path)
+    return BenchScene(scene.label, str(path))
+
+
+def _targets_in(scene: BenchScene) -> set[str]:
+    from recorders.sim.episode import resolve_scene
+    from recorders.sim.errors import SceneError, SimError
+    from recorders.sim.scene import load_scene
+
+    try:
+        return {cls for _, cls in load_scene(resolve_scene(scene.scene)).detectables()}
+    except (SceneError, SimError) as err:
+        raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
 def run_trial(trial: Trial) -> TrialResult:
@@ -51,59 +176,272 @@ def run_trial(trial: Trial) -> TrialResult:
     from recorders.sim.episode import EpisodeConfig, run_episode
     from replay.evaluate import evaluate_episode
 
-    config = EpisodeConfig(target=trial.target, strategy=Strategy(trial.strategy),
-                           seed=trial.seed, max_time_s=trial.max_time_s)
+    config = EpisodeConfig(scene=trial.scene, target=trial.target,
+                           strategy=Strategy(trial.strategy), seed=trial.seed,
+                           max_time_s=trial.max_time_s)
     with LogWriter(trial.log, overwrite=True) as writer:
-        run_episode(config, writer)
-    metrics = evaluate_episode(Path(trial.log))
-    return TrialResult(trial, metrics.success, metrics.time_s, metrics.path_length_m,
-                       metrics.spl, metrics.soft_spl)
+        episode = run_episode(config, writer)
+    m = evaluate_episode(Path(trial.log))
+    path = tuple((round(x, 3), round(y, 3)) for _, x, y in episode.trajectory[::TRAJECTORY_STRIDE])
+    return TrialResult(trial, m.success, m.time_s, m.path_length_m, m.spl, m.soft_spl,
+                       m.shortest_path_m, m.distance_to_goal_m, m.cause, m.target_seen,
+                       m.decisions, m.saved_frames, path)
 
 
-def run_nav_bench(strategies: Sequence[str], targets: Sequence[str], trials: int,
-                  out_dir: Path, workers: int, max_time_s: float = 300.0,
-                  progress: Callable[[int], None] | None = None) -> list[TrialResult]:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = [Trial(s, t, seed, str(out_dir / f"{s}-{t.replace(' ', '_')}-{seed}.mcap"), max_time_s)
-            for s in strategies for t in targets for seed in range(trials)]
+def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, str]]]:
+    """The episodes to run (scene, then strategy, target, trial), and the (scene, target) pairs
+    left out because the scene has no such target."""
+    jobs: list[Trial] = []
+    skipped: list[tuple[str, str]] = []
+    for scene in config.scenes:
+        ready = _materialise(scene, config.out_dir)
+        present = _targets_in(ready)
+        skipped += [(scene.label, t) for t in config.targets if t not in present]
+        prefix = "" if len(config.scenes) == 1 else f"{scene.label}-"
+        jobs += [Trial(s, t, seed, str(config.out_dir / f"{prefix}{s}-{t.replace(' ', '_')}-{seed}.mcap"),
+                       config.max_time_s, ready.scene, scene.label)
+                 for s in config.strategies for t in config.targets if t in present
+                 for seed in range(config.trials)]
+    if not jobs:
+        raise ReplayError(f"no scene has any of the targets {', '.join(config.targets)}")
+    return jobs, skipped
+
+
+def run_nav_bench(config: NavBenchConfig,
+                  progress: Callable[[int], None] | None = None) -> NavBenchResult:
+    config.out_dir.mkdir(parents=True, exist_ok=True)
+    jobs, skipped = plan_trials(config)
     results: list[TrialResult] = []
-    if workers <= 1:
+    if config.workers <= 1 or len(jobs) <= 1:
         for job in jobs:
             results.append(run_trial(job))
             if progress:
                 progress(1)
-        return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for result in pool.map(run_trial, jobs):
-            results.append(result)
-            if progress:
-                progress(1)
-    return results
+    else:
+        with ProcessPoolExecutor(max_workers=config.workers) as pool:
+            for result in pool.map(run_trial, jobs):
+                results.append(result)
+                if progress:
+                    progress(1)
+    outcome = NavBenchResult(results, skipped)
+    outcome.figures = write_figures(results, config.out_dir)
+    return outcome
+
+
+# --- the table --------------------------------------------------------------------------------
+
+def _mean(values: Sequence[float]) -> float:
+    return sum(values) / len(values) if values else math.nan
+
+
+def _mean_time(rows: Sequence[TrialResult], max_time_s: float) -> tuple[str, float]:
+    """The Table-2 time: over the trials when all succeeded, "timeout" when none did, else over
+    all trials with the failures at the limit (marked *)."""
+    successes = [r for r in rows if r.success]
+    if len(successes) == len(rows):
+        value = _mean([r.time_s for r in rows])
+        return f"{value:.1f}", value
+    if not successes:
+        return "timeout", math.inf
+    value = _mean([r.time_s if r.success else max_time_s for r in rows])
+    return f"{value:.1f}*", value
+
+
+def _causes(rows: Sequence[TrialResult]) -> str:
+    counts: dict[str, int] = {}
+    for r in rows:
+        if not r.success:
+            counts[r.cause or "failed"] = counts.get(r.cause or "failed", 0) + 1
+    return ", ".join(f"{n} {cause}" for cause, n in sorted(counts.items())) or "—"
+
+
+def _groups(results: Sequence[TrialResult]) -> dict[tuple[str, str, str], list[TrialResult]]:
+    groups: dict[tuple[str, str, str], list[TrialResult]] = {}
+    for r in results:
+        groups.setdefault((r.trial.scene_label, r.trial.strategy, r.trial.target), []).append(r)
+    return groups
 
 
 def table(results: Sequence[TrialResult], max_time_s: float) -> str:
-    lines = ["| strategy | target | trials | mean time (s) | mean distance (m) | success | SPL "
-             "| paper: time / distance / success |",
-             "|---|---|---|---|---|---|---|---|"]
-    groups: dict[tuple[str, str], list[TrialResult]] = {}
-    for r in results:
-        groups.setdefault((r.trial.strategy, r.trial.target), []).append(r)
-    for (strategy, target), rows in groups.items():
+    """Table 2 in markdown: one row per scene, strategy and target, the paper's numbers beside."""
+    scenes = sorted({r.trial.scene_label for r in results})
+    lines = []
+    if len(scenes) > 1:
+        lines.append(f"scenes: {', '.join(scenes)}")
+        lines.append("")
+    lines += ["| strategy | target | trials | mean time (s) | mean distance (m) | success | SPL "
+              "| SoftSPL | failures | paper: time / distance / success |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    merged: dict[tuple[str, str], list[TrialResult]] = {}
+    for (_, strategy, target), rows in _groups(results).items():
+        merged.setdefault((strategy, target), []).extend(rows)
+    order = {s: i for i, s in enumerate(STRATEGIES)}
+    for (strategy, target), rows in sorted(merged.items(), key=lambda kv: (
+            order.get(kv[0][0], 99), TARGETS.index(kv[0][1]) if kv[0][1] in TARGETS else 99,
+            kv[0][1])):
         n = len(rows)
-        successes = [r for r in rows if r.success]
-        mean_time = (f"{sum(r.time_s for r in successes) / len(successes):.1f}"
-                     if len(successes) == n else "timeout" if not successes else
-                     f"{sum(r.time_s for r in rows) / n:.1f}*")
-        paper = PAPER_TABLE_2.get((strategy, target))
+        time_text, _ = _mean_time(rows, max_time_s)
+        paper = PAPER_TABLE_2.get((strategy, target)) if scenes == [DEFAULT_SCENE] else None
         paper_text = "—" if paper is None else (
             f"{'timeout' if paper[0] is None else f'{paper[0]:.2f}'} / {paper[1]:.2f} / {paper[2]:.1f}")
-        lines.append(f"| {strategy} | {target} | {n} | {mean_time} | "
-                     f"{sum(r.path_m for r in rows) / n:.2f} | {len(successes) / n:.1f} | "
-                     f"{sum(r.spl for r in rows) / n:.3f} | {paper_text} |")
+        lines.append(f"| {strategy} | {target} | {n} | {time_text} | "
+                     f"{_mean([r.path_m for r in rows]):.2f} | {sum(r.success for r in rows) / n:.1f} | "
+                     f"{_mean([r.spl for r in rows]):.3f} | {_mean([r.soft_spl for r in rows]):.3f} | "
+                     f"{_causes(rows)} | {paper_text} |")
     lines.append("")
-    lines.append(f"* mean over all trials, failures counted at the {max_time_s:.0f} s limit. "
-                 "Open: the traversal, semantic-frontier and oracle strategies are not built yet.")
+    lines.append(f"* mean over all trials, failures counted at the {max_time_s:.0f} s limit.")
     return "\n".join(lines)
 
 
-__all__ = ["PAPER_TABLE_2", "TARGETS", "run_nav_bench", "table"]
+def summary(results: Sequence[TrialResult]) -> str:
+    """Per strategy over every target and scene: success, SPL, SoftSPL, mean path."""
+    lines = ["| strategy | episodes | success | SPL | SoftSPL | mean distance (m) |",
+             "|---|---|---|---|---|---|"]
+    for strategy in STRATEGIES:
+        rows = [r for r in results if r.trial.strategy == strategy]
+        if rows:
+            lines.append(f"| {strategy} | {len(rows)} | {sum(r.success for r in rows) / len(rows):.2f} | "
+                         f"{_mean([r.spl for r in rows]):.3f} | {_mean([r.soft_spl for r in rows]):.3f} | "
+                         f"{_mean([r.path_m for r in rows]):.2f} |")
+    return "\n".join(lines)
+
+
+def verdicts(results: Sequence[TrialResult], max_time_s: float) -> list[str]:
+    """How the issue's targets came out, where the strategies they compare were run."""
+    by: dict[tuple[str, str], list[TrialResult]] = {}
+    for r in results:
+        by.setdefault((r.trial.strategy, r.trial.target), []).append(r)
+    targets = sorted({t for _, t in by}, key=lambda t: (TARGETS.index(t) if t in TARGETS else 99, t))
+    lines = []
+    for target in targets:
+        semantic = by.get(("semantic", target))
+        traversal = by.get(("traversal", target))
+        if semantic:
+            ok = sum(r.success for r in semantic)
+            lines.append(f"semantic succeeds in every trial for {target}: "
+                         f"{'yes' if ok == len(semantic) else 'no'} ({ok}/{len(semantic)})")
+        if semantic and traversal:
+            mine = _mean([r.time_s if r.success else max_time_s for r in semantic])
+            theirs = _mean([r.time_s if r.success else max_time_s for r in traversal])
+            ratio = mine / theirs if theirs > 0 else math.inf
+            lines.append(f"semantic's mean time at most half of traversal's for {target}: "
+                         f"{'yes' if ratio <= 0.5 else 'no'} ({mine:.1f} s / {theirs:.1f} s = {ratio:.2f})")
+    semantic_all = [r for r in results if r.trial.strategy == "semantic"]
+    frontier_all = [r for r in results if r.trial.strategy == "semantic-frontier"]
+    if semantic_all and frontier_all:
+        a, b = _mean([r.spl for r in frontier_all]), _mean([r.spl for r in semantic_all])
+        lines.append(f"semantic-frontier beats semantic on SPL: {'yes' if a > b else 'no'} "
+                     f"({a:.3f} against {b:.3f})")
+    random_all = [r for r in results if r.trial.strategy == "random"]
+    if random_all:
+        rate = sum(r.success for r in random_all) / len(random_all)
+        lines.append(f"random mostly fails: {'yes' if rate < 0.5 else 'no'} (success {rate:.2f})")
+    return lines
+
+
+# --- per-episode rows -------------------------------------------------------------------------
+
+def write_csv(results: Sequence[TrialResult], path: Path, *, overwrite: bool = False) -> None:
+    from replay.atomic import atomic_output
+
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=list(ROW_COLUMNS), lineterminator="\n")
+    writer.writeheader()
+    for r in results:
+        writer.writerow({k: "" if v is None else v for k, v in r.row().items()})
+    with atomic_output(path, overwrite=overwrite) as stream:
+        stream.write(text.getvalue().encode("utf-8"))
+
+
+def write_parquet(results: Sequence[TrialResult], path: Path, *, overwrite: bool = False) -> None:
+    import polars as pl
+
+    from replay.atomic import atomic_output
+
+    schema = {"scene": pl.String, "strategy": pl.String, "target": pl.String, "trial": pl.Int64,
+              "seed": pl.Int64, "success": pl.Boolean, "time_s": pl.Float64,
+              "distance_m": pl.Float64, "shortest_m": pl.Float64, "spl": pl.Float64,
+              "soft_spl": pl.Float64, "distance_to_goal_m": pl.Float64, "cause": pl.String,
+              "target_seen": pl.Boolean, "decisions": pl.Int64, "saved_frames": pl.Int64,
+              "log": pl.String}
+    frame = pl.DataFrame([r.row() for r in results], schema=schema)
+    with atomic_output(path, overwrite=overwrite) as stream:
+        frame.write_parquet(stream)
+
+
+# --- trajectories (the paper's Figure 11) ------------------------------------------------------
+
+def write_figures(results: Sequence[TrialResult], out_dir: Path) -> list[Path]:
+    """One PNG per scene and strategy: a floor plan per target with every trial's path (green
+    when it succeeded, red when not), the starts as dots and the targets as stars."""
+    from recorders.sim.episode import resolve_scene
+    from recorders.sim.scene import load_scene
+
+    written = []
+    by: dict[tuple[str, str, str], list[TrialResult]] = {}
+    for r in results:
+        by.setdefault((r.trial.scene_label, r.trial.scene, r.trial.strategy), []).append(r)
+    for (label, scene_name, strategy), rows in sorted(by.items()):
+        scene = load_scene(resolve_scene(scene_name))
+        path = out_dir / f"trajectories-{label}-{strategy}.png"
+        _figure(scene, strategy, rows, path)
+        written.append(path)
+    return written
+
+
+def _figure(scene: Scene, strategy: str, rows: Sequence[TrialResult], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon, Rectangle
+
+    from recorders.sim.plot import ROOM_COLOURS
+    from replay.atomic import atomic_output
+
+    targets = sorted({r.trial.target for r in rows},
+                     key=lambda t: (TARGETS.index(t) if t in TARGETS else 99, t))
+    x0, y0, x1, y1 = scene.bounds()
+    width = 2.6 * (x1 - x0) / max(y1 - y0, 1e-6) + 0.6
+    figure, axes_row = plt.subplots(1, len(targets), figsize=(max(2.6, width * 1.6) * len(targets), 5.6),
+                                    dpi=110, squeeze=False)
+    for axes, target in zip(axes_row[0], targets, strict=True):
+        for room in scene.rooms:
+            axes.add_patch(Rectangle(room.min, room.max[0] - room.min[0], room.max[1] - room.min[1],
+                                     facecolor=ROOM_COLOURS.get(room.type.value, "#f4f4f4"),
+                                     edgecolor="none"))
+        for wall in scene.walls():
+            axes.add_patch(Polygon(wall.rect.corners(), closed=True, facecolor="#333333"))
+        for furniture in scene.furniture:
+            axes.add_patch(Polygon(furniture.footprint.corners(), closed=True, facecolor="#b9a48b",
+                                   edgecolor="#7a6650", linewidth=0.4))
+        for obj in scene.objects:
+            if obj.coco_class == target:
+                axes.plot(*obj.center, marker="*", color="#d62728", markersize=12, zorder=5)
+        for furniture in scene.furniture:
+            if furniture.coco_class == target:
+                axes.plot(*furniture.center, marker="*", color="#d62728", markersize=12, zorder=5)
+        mine = [r for r in rows if r.trial.target == target]
+        for r in mine:
+            if not r.trajectory:
+                continue
+            xs, ys = zip(*r.trajectory, strict=True)
+            axes.plot(xs, ys, color="#2ca02c" if r.success else "#d62728", linewidth=0.9, alpha=0.75)
+            axes.plot(xs[0], ys[0], "o", color="#1f77b4", markersize=3.5)
+        done = sum(r.success for r in mine)
+        axes.set_title(f"{target}: {done}/{len(mine)} reached", fontsize=8)
+        axes.set_xlim(x0 - 0.3, x1 + 0.3)
+        axes.set_ylim(y0 - 0.3, y1 + 0.3)
+        axes.set_aspect("equal")
+        axes.tick_params(labelsize=6)
+    figure.suptitle(f"{strategy} in {scene.name}", fontsize=9)
+    figure.tight_layout()
+    with atomic_output(path, overwrite=True) as stream:
+        figure.savefig(stream, format="png")
+    plt.close(figure)
+
+
+__all__ = ["GENERATED_FIRST_SEED", "PAPER_TABLE_2", "STRATEGIES", "TARGETS", "BenchScene",
+           "NavBenchConfig", "NavBenchResult", "Trial", "TrialResult", "parse_list",
+           "parse_scenes", "plan_trials", "run_nav_bench", "summary", "table", "verdicts",
+           "write_csv", "write_figures", "write_parquet"]

@@ -62,21 +62,31 @@ def register(commands: Any) -> None:
     replay.add_argument("--dir", type=Path, default=None, metavar="DIR")
     replay.set_defaults(run=run_replay)
 
-    from objnav.policy import Strategy
-
     nav = suites.add_parser(
         "nav", help="the paper's Table 2: strategies x targets over seeded trials",
         description="Runs every strategy on every target for --trials seeded random starts "
                     "(300 s limit, 1 m success), records each episode as a log in --out-dir, "
-                    "evaluates it from the log, and prints a Table-2-style markdown table next "
-                    "to the paper's numbers. Episodes run on --workers processes.")
-    nav.add_argument("--strategies", nargs="+", choices=list(Strategy),
-                     default=[s.value for s in Strategy])
-    nav.add_argument("--targets", nargs="+", default=["cup", "keyboard", "teddy bear", "mouse"])
+                    "evaluates it from the log, and prints a Table-2-style markdown table (mean "
+                    "time, mean distance, success, SPL, SoftSPL, failure causes) next to the "
+                    "paper's numbers, a summary per strategy and how the issue's targets came "
+                    "out. A PNG of the trajectories per strategy goes to --out-dir. Episodes "
+                    "run on --workers processes.")
+    nav.add_argument("--strategies", default="random,traversal,semantic,semantic-frontier,oracle",
+                     metavar="A,B", help="comma-separated (default: all five)")
+    nav.add_argument("--targets", default="cup,keyboard,teddy bear,mouse", metavar="A,B",
+                     help="comma-separated COCO classes (default: cup,keyboard,teddy bear,mouse)")
+    nav.add_argument("--scenes", default="apartment", metavar="S",
+                     help="apartment (default), generated:K (K generated apartments the model "
+                          "never saw, seeds 3000..), or comma-separated scene names or paths")
     nav.add_argument("--trials", type=positive_int, default=10)
     nav.add_argument("--max-time", type=positive_float, default=300.0, metavar="S")
     nav.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1)
     nav.add_argument("--out-dir", type=Path, default=Path("runs/bench-nav"), metavar="DIR")
+    nav.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                     help="one row per episode (strategy, target, trial, success, time, ...)")
+    nav.add_argument("--parquet", type=Path, default=None, metavar="FILE",
+                     help="the same rows as Parquet")
+    nav.add_argument("--force", action="store_true", help="overwrite --csv / --parquet files")
     nav.set_defaults(run=run_nav)
 
 
@@ -119,12 +129,46 @@ def run_replay(args: argparse.Namespace) -> int:
 def run_nav(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from replay.bench_nav import run_nav_bench, table
+    from replay.atomic import check_output
+    from replay.bench_nav import (
+        NavBenchConfig,
+        parse_list,
+        parse_scenes,
+        plan_trials,
+        run_nav_bench,
+        summary,
+        table,
+        verdicts,
+        write_csv,
+        write_parquet,
+    )
 
-    total = len(args.strategies) * len(args.targets) * args.trials
-    with tqdm(total=total, unit="episode", leave=False, disable=None) as bar:
-        results = run_nav_bench([str(s) for s in args.strategies], args.targets, args.trials,
-                                args.out_dir, args.workers, args.max_time, bar.update)
-    print(table(results, args.max_time))
-    print(f"\nlogs: {args.out_dir}")
+    config = NavBenchConfig(
+        strategies=parse_list(args.strategies, "--strategies"),
+        targets=parse_list(args.targets, "--targets"), trials=args.trials,
+        out_dir=args.out_dir, workers=args.workers, max_time_s=args.max_time,
+        scenes=parse_scenes(args.scenes))
+    for path in (args.csv, args.parquet):
+        if path is not None:  # before hours of episodes, not after
+            check_output(path, overwrite=args.force)
+    jobs, skipped = plan_trials(config)
+    for scene, target in skipped:
+        print(f"{scene}: no {target}, left out")
+    with tqdm(total=len(jobs), unit="episode", leave=False, disable=None) as bar:
+        outcome = run_nav_bench(config, bar.update)
+    print(table(outcome.results, args.max_time))
+    print()
+    print(summary(outcome.results))
+    print()
+    for line in verdicts(outcome.results, args.max_time):
+        print(line)
+    if args.csv is not None:
+        write_csv(outcome.results, args.csv, overwrite=args.force)
+        print(f"rows: {args.csv}")
+    if args.parquet is not None:
+        write_parquet(outcome.results, args.parquet, overwrite=args.force)
+        print(f"rows: {args.parquet}")
+    for figure in outcome.figures:
+        print(f"trajectories: {figure}")
+    print(f"logs: {args.out_dir}")
     return 0

@@ -10,10 +10,13 @@ from typing import Any
 
 def register(commands: Any) -> None:
     parser = commands.add_parser(
-        "diff", help="compare the decisions of two logs",
+        "diff", help="compare the decisions, poses and maps of two logs",
         description="Aligns the /decision messages of A and B by log time and lists where the "
                     "choice (mode, object, goal) differs: the first divergent decision, how many "
-                    "changed, and a per-decision table.")
+                    "changed, and a per-decision table. Poses: the ATE (SE(3) alignment) of B's "
+                    "/slam/pose against A's, and of each against its /ground_truth/pose where "
+                    "present. Maps: the occupied IoU of the last /map of each over the cells "
+                    "both know. A replay is open loop, and the report says so.")
     parser.add_argument("a", type=Path, metavar="A")
     parser.add_argument("b", type=Path, metavar="B")
     parser.add_argument("--json", action="store_true")

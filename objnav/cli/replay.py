@@ -8,10 +8,18 @@ from pathlib import Path
 from typing import Any
 
 from objnav.cli import format as fmt
+from objnav.cli.args import positive_float, seconds
+
+NS_PER_S = 1_000_000_000
+# As objnav log cat: times at or above this are absolute UNIX times, below it seconds from the start.
+ABSOLUTE_TIME_S = 1e9
+RAY_EXTRA = "objnav[ray]"
 
 
 def register(commands: Any) -> None:
     from objnav.policy import Strategy
+    from replay.batch import BatchEngine
+    from replay.realrun import DetectionSource
 
     parser = commands.add_parser(
         "replay", help="re-run the brain on a log's inputs; --verify compares every output",
@@ -20,8 +28,12 @@ def register(commands: Any) -> None:
                     "and collects its outputs. --verify compares them with the logged outputs, "
                     "byte for byte (exit 0 only when identical); -o writes them to a new log. "
                     "--strategy and --set make a what-if replay; it is open loop: the logged "
-                    "images do not follow the new choices.")
-    parser.add_argument("logs", nargs="+", type=Path, metavar="LOG",
+                    "images do not follow the new choices. A log without config.json (an "
+                    "imported real run) replays on a brain for real data: its logged "
+                    "/detections or a learned detector, SLAM, mapping and the strategy for the "
+                    "run's target. LOG may be a path or a URL (file://, http(s)://, and what "
+                    "fsspec reads).")
+    parser.add_argument("logs", nargs="+", metavar="LOG",
                         help="one log, or many with --verify (a batch)")
     parser.add_argument("--verify", action="store_true")
     parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT")
@@ -32,25 +44,78 @@ def register(commands: Any) -> None:
                              "oracle.min_pixels=80 (repeatable)")
     parser.add_argument("--model", default=None, metavar="MODEL",
                         help="replay with this semantic model instead of the logged one")
+    parser.add_argument("--target", default=None, metavar="CLASS",
+                        help="navigate to this class instead of the run's target")
     parser.add_argument("--json", action="store_true", help="print the verification as JSON")
     parser.add_argument("--nodes", choices=["all", "policy"], default="all",
                         help="policy: re-run only the policy, on the logged detections")
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="batch: verify logs on N processes")
-    parser.add_argument("--table", type=Path, default=None, metavar="FILE",
-                        help="batch: write the per-log results as Parquet")
+    partial = parser.add_argument_group("partial replay")
+    partial.add_argument("--start", type=seconds, default=None, metavar="T",
+                         help="outputs from time T on (seconds from the log start, or UNIX "
+                              f"seconds when {ABSOLUTE_TIME_S:.0e} or more); the state before T "
+                              "is rebuilt from the start, or from the newest snapshot before T")
+    partial.add_argument("--snapshots", type=Path, default=None, metavar="DIR",
+                         help="a folder of snapshots of the replay's state (pickles: use only "
+                              "your own)")
+    partial.add_argument("--snapshot-every", type=positive_float, default=None, metavar="S",
+                         help="write a snapshot to --snapshots every S seconds of log time")
+    real = parser.add_argument_group("imported real runs (logs without config.json)")
+    real.add_argument("--detector", type=DetectionSource, choices=list(DetectionSource),
+                      default=None,
+                      help="where detections come from: the log's /detections (logged, the "
+                           "default when it has them), none, or a learned detector on the images")
+    real.add_argument("--weights", default=None, metavar="FILE",
+                      help="the learned detector's weights (implies --detector torchscript)")
+    real.add_argument("--camera-height", type=float, default=None, metavar="M",
+                      help="the camera's height over the base frame (default: from /tf, else 0)")
+    real.add_argument("--camera-pitch", type=float, default=None, metavar="RAD",
+                      help="the camera's downward tilt in radians (0.26 is 15 deg; default: from "
+                           "/tf, else 0)")
+    real.add_argument("--ground-plane", action="store_true", default=None,
+                      help="keep the SLAM pose on the floor (a wheeled robot); off by default")
+    batch = parser.add_argument_group("batch")
+    batch.add_argument("--workers", type=int, default=1, metavar="N",
+                       help="verify logs on N processes")
+    batch.add_argument("--engine", type=BatchEngine, choices=list(BatchEngine),
+                       default=BatchEngine.PROCESS,
+                       help=f"process (default) or ray (the optional extra {RAY_EXTRA})")
+    batch.add_argument("--table", type=Path, default=None, metavar="FILE",
+                       help="write the per-log results as Parquet")
     parser.set_defaults(run=run)
+
+
+def _changes(args: argparse.Namespace) -> Any:
+    from replay.engine import Changes, parse_settings
+
+    # resim shares this; it has no target or real-run flags.
+    return Changes(args.strategy, parse_settings(args.settings), args.model,
+                   target=getattr(args, "target", None),
+                   detections=getattr(args, "detector", None), weights=getattr(args, "weights", None),
+                   camera_height_m=getattr(args, "camera_height", None),
+                   camera_pitch_rad=getattr(args, "camera_pitch", None),
+                   ground_plane=getattr(args, "ground_plane", None))
+
+
+def _start_ns(value: float | None, log_start_ns: int) -> int | None:
+    if value is None:
+        return None
+    if value >= ABSOLUTE_TIME_S:
+        return round(value * NS_PER_S)
+    return log_start_ns + round(value * NS_PER_S)
 
 
 def run(args: argparse.Namespace) -> int:
     from replay.errors import ReplayError
 
+    if args.snapshot_every is not None and args.snapshots is None:
+        raise ReplayError("--snapshot-every needs --snapshots DIR (where to write them)")
     if len(args.logs) == 1 and args.table is None:
         args.log = args.logs[0]
         return run_one(args)
-    if not args.verify or args.output is not None or args.strategy or args.settings:
-        raise ReplayError("several logs: only --verify (with --workers, --table) is supported; "
-                          "replay with changes one log at a time")
+    if (not args.verify or args.output is not None or not _changes(args).empty
+            or args.start is not None or args.snapshots is not None):
+        raise ReplayError("several logs: only --verify (with --workers, --engine, --table) is "
+                          "supported; replay with changes or from a time one log at a time")
     return run_batch(args)
 
 
@@ -60,7 +125,8 @@ def run_batch(args: argparse.Namespace) -> int:
     from replay.batch import verify_many, write_table
 
     with tqdm(total=len(args.logs), unit="log", leave=False, disable=None) as bar:
-        rows = verify_many(args.logs, max(1, args.workers), progress=bar.update)
+        rows = verify_many(args.logs, max(1, args.workers), progress=bar.update,
+                           engine=args.engine)
     if args.table is not None:
         write_table(rows, args.table, overwrite=args.force)
     if args.json:
@@ -78,48 +144,78 @@ def run_batch(args: argparse.Namespace) -> int:
     return 0 if all(row.status == "identical" for row in rows) else 1
 
 
+def _describe_real(config: Any) -> str:
+    mount = (f"camera {config.camera_height_m:.2f} m up, pitched {config.camera_pitch_rad:.3f} rad "
+             f"({config.mount.value})")
+    odometry = "" if config.odometry else "; no /odom: still ticks per frame"
+    weights = f" {config.weights}" if config.weights else ""
+    return (f"real run: {config.strategy.value} search for {config.target!r}, detections "
+            f"{config.detections.value}{weights}, {mount}, ground plane "
+            f"{'on' if config.ground_plane else 'off'}{odometry}")
+
+
 def run_one(args: argparse.Namespace) -> int:
-    from objnav.messages import topics_with_role
-    from objnav.messages.topics import Role
     from replay.engine import (
-        LOGGED_BY_POLICY_REPLAY,
-        Changes,
         Nodes,
-        parse_settings,
+        Snapshots,
+        check_verifiable,
+        copied_topics,
+        recorded_start,
         replay_log,
         verify,
         write_replayed,
     )
     from replay.errors import ReplayError
     from replay.reader import LogReader
+    from replay.sources import fetched, is_local
 
-    changes = Changes(args.strategy, parse_settings(args.settings), args.model)
+    changes = _changes(args)
     if args.output is not None and args.output.exists() and not args.force:
         raise ReplayError(f"{args.output}: exists (use --force to overwrite)")
-    with LogReader(args.log) as reader:
+    snapshots = None
+    if args.snapshots is not None:
+        if not args.snapshots.is_dir():
+            raise ReplayError(f"{args.snapshots}: no such folder (create it for the snapshots)")
+        snapshots = Snapshots(args.snapshots, args.snapshot_every or 0.0)
+    with fetched(args.log) as path, LogReader(path) as reader:
         nodes = Nodes(args.nodes)
-        result = replay_log(reader, changes, nodes=nodes)
+        start_ns = _start_ns(args.start, reader.index.start_ns)
+        if args.verify:
+            check_verifiable(reader)
+            if start_ns is None:
+                start_ns = recorded_start(reader)
+        result = replay_log(reader, changes, nodes=nodes, start_ns=start_ns, snapshots=snapshots)
         duration = reader.index.end_ns - reader.index.start_ns
+        log_start = reader.index.start_ns
         if args.output is not None:
-            copied = list(topics_with_role(Role.INPUT) + topics_with_role(Role.EVALUATION))
-            if nodes is Nodes.POLICY:  # the perception, poses and map the policy ran on
-                copied.extend(t for t in LOGGED_BY_POLICY_REPLAY if t not in copied)
-            write_replayed(args.output, reader, result, overwrite=args.force, inputs=copied)
+            write_replayed(args.output, reader, result, overwrite=args.force,
+                           inputs=copied_topics(result, nodes),
+                           source_name=None if is_local(args.log) else args.log)
         report = verify(reader, result, nodes) if args.verify else None
     what = "what-if replay" if not changes.empty else "replay"
     summary = (f"{args.log}: {what} of {fmt.duration(duration)}: {result.inputs} inputs, "
                f"{len(result.outputs)} outputs"
                + (f" (changed: {', '.join(f'{k}={v}' for k, v in changes.describe().items())}; "
                   "open loop)" if not changes.empty else ""))
+    if result.start_ns is not None:
+        before = (f"resumed from {result.resumed_from.name}" if result.resumed_from is not None
+                  else "rebuilt from the start")
+        summary += (f"; from {fmt.duration(result.start_ns - log_start)} on (state before it "
+                    f"{before}, {result.fast_forwarded} inputs fed)")
+    if result.snapshots_written:
+        summary += f"; {len(result.snapshots_written)} snapshots in {args.snapshots}"
     if args.output is not None:
         summary += f"; written to {args.output}"
+    lines = [summary]
+    if result.real_run:
+        lines.append(_describe_real(result.config))
     if report is None:
-        print(summary)
+        print("\n".join(lines))
         return 0
     if args.json:
         print(json.dumps(report.to_json(), indent=2))
     else:
-        print(summary)
+        print("\n".join(lines))
         rows = [[t.topic, str(t.matched), str(t.mismatched), str(t.missing), str(t.extra)]
                 for t in report.topics]
         print("\n".join(fmt.table([["topic", "matched", "mismatched", "missing", "extra"], *rows])))
@@ -151,10 +247,9 @@ def register_resim(commands: Any) -> None:
 
 
 def run_resim(args: argparse.Namespace) -> int:
-    from replay.engine import Changes, parse_settings
     from replay.resim import resimulate
 
-    changes = Changes(args.strategy, parse_settings(args.settings), args.model)
+    changes = _changes(args)
     original, new = resimulate(args.log, args.output, changes, overwrite=args.force)
     rows = [["", "outcome", "time (s)", "path (m)", "SPL"]]
     for name, outcome in (("original", original), ("resimulated", new)):

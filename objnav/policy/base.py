@@ -14,11 +14,39 @@ from objnav.planning.grid import PlanningGrid
 from objnav.semantic.model import SemanticModel
 
 
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """What the oracle knows, in the scene's frame: where the map frame's origin (the robot's
+    start pose) is, where the robot's centre can be, and the targets' footprints."""
+
+    start: tuple[float, float, float]  # x, y, yaw
+    free: npt.NDArray[np.bool_]  # [row = y, col = x]
+    origin: tuple[float, float]  # the corner of cell (0, 0)
+    resolution: float
+    targets: tuple[tuple[float, float, float, float, float], ...]  # centre x, y, size x, y, yaw
+    success_radius_m: float
+    # Cells under walls and furniture, on the same grid as ``free`` (what depth points hit).
+    obstacles: npt.NDArray[np.bool_] | None = None
+
+    def to_map(self, x: float, y: float) -> tuple[float, float]:
+        sx, sy, yaw = self.start
+        dx, dy = x - sx, y - sy
+        return (math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy)
+
+    def from_map(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        sx, sy, start_yaw = self.start
+        cos, sin = math.cos(start_yaw), math.sin(start_yaw)
+        return (sx + cos * x - sin * y, sy + sin * x + cos * y,
+                math.remainder(start_yaw + yaw, 2 * math.pi))
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     target: str
     # The semantic association model (strategies that use a prior); None for the others.
     model: SemanticModel | None = None
+    # Full knowledge of the scene, for the oracle only.
+    ground_truth: GroundTruth | None = None
     max_linear_mps: float = 0.26
     max_angular_rps: float = 1.82
     robot_radius_m: float = 0.18

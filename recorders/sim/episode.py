@@ -26,7 +26,15 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.paths import datasets_dir
 from objnav.perception.oracle import OracleConfig, OracleDetector
-from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
+from objnav.policy import (
+    USES_GROUND_TRUTH,
+    USES_MODEL,
+    GroundTruth,
+    PolicyConfig,
+    PolicyError,
+    Strategy,
+    make_policy,
+)
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
@@ -36,7 +44,7 @@ from recorders.sim.camera import CameraConfig
 from recorders.sim.errors import SceneError, SimError
 from recorders.sim.geometry import Rect
 from recorders.sim.metrics import shortest_path_length, spl
-from recorders.sim.reachability import FreeSpace, free_space
+from recorders.sim.reachability import FreeSpace, free_space, rasterise
 from recorders.sim.robot import PlanarPose, Robot, RobotConfig
 from recorders.sim.scene import Scene, load_scene
 from recorders.sim.world import Frame, SimWorld, instance_table
@@ -230,20 +238,43 @@ def load_model_bytes(data: bytes | None, origin: str) -> SemanticModel | None:
         raise SimError(f"{origin}: not JSON: {err}") from None
 
 
+def ground_truth(config: EpisodeConfig, scene: Scene) -> GroundTruth:
+    """What the oracle strategy knows: the episode's start pose (drawn as run_episode draws it),
+    the true free space and the target footprints, all in the scene's frame."""
+    space = free_space(scene, config.robot.radius_m)
+    targets = target_footprints(scene, config.target)
+    start = sample_start(space, targets, np.random.default_rng(_seeds(config.seed)[0]),
+                         config.min_start_distance_m, config.success_radius_m)
+    return GroundTruth(start=(start.x, start.y, start.yaw), free=space.free, origin=space.origin,
+                       resolution=space.resolution,
+                       targets=tuple((r.cx, r.cy, r.sx, r.sy, r.yaw) for r in targets),
+                       success_radius_m=config.success_radius_m,
+                       obstacles=rasterise(scene.obstacles(), space.origin, space.free.shape,
+                                           space.resolution))
+
+
 def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None,
-                  model: SemanticModel | None = None) -> Brain:
+                  model: SemanticModel | None = None, scene: Scene | None = None) -> Brain:
     """The brain of an episode, as built live and as rebuilt for replay; without an instance
-    table it has no detector and reads /detections (policy-only replay)."""
+    table it has no detector and reads /detections (policy-only replay). Strategies given the
+    ground truth read it from ``scene`` (by default the scene ``config`` names)."""
     detector_seed, policy_seed = _seeds(config.seed)[3:]
     detector = None if instance_classes is None else OracleDetector(
         instance_classes, config.oracle,
         seed=int(np.random.default_rng(detector_seed).integers(2**31)))
     if config.strategy in USES_MODEL and model is None:
         raise SimError(f"strategy {config.strategy.value} needs a semantic model")
-    policy = make_policy(config.strategy, PolicyConfig(
-        target=config.target, model=model, max_linear_mps=config.robot.max_linear_mps,
-        max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
-        np.random.default_rng(policy_seed))
+    truth = None
+    if config.strategy in USES_GROUND_TRUTH:
+        truth = ground_truth(config, scene or load_scene(resolve_scene(config.scene)))
+    try:
+        policy = make_policy(config.strategy, PolicyConfig(
+            target=config.target, model=model, ground_truth=truth,
+            max_linear_mps=config.robot.max_linear_mps,
+            max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
+            np.random.default_rng(policy_seed))
+    except PolicyError as err:
+        raise SimError(f"strategy {config.strategy.value}: {err}") from None
     slam = (SlamConfig(camera_height_m=config.camera.height_m,
                        camera_pitch_rad=config.camera.pitch_rad)
             if config.localisation is Localisation.SLAM else None)
@@ -307,7 +338,7 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
     target_ids = {i for i, cls in classes.items() if cls == config.target}
     if model_data is None or config.strategy not in USES_MODEL:
         model_data = model_bytes(config)
-    brain = episode_brain(config, classes, load_model_bytes(model_data, config.model))
+    brain = episode_brain(config, classes, load_model_bytes(model_data, config.model), scene)
     robot = Robot(config.robot, start, scene.obstacles(), odom_rng)
     intrinsics = config.camera.intrinsics
     stages = _Stages()

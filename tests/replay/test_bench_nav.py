@@ -1,16 +1,122 @@
+"""The benchmark on a tiny configuration: episodes recorded and evaluated, the table, the rows
+as CSV and Parquet, the trajectory pictures, and the command line's checks."""
+
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
-from replay.bench_nav import PAPER_TABLE_2, run_nav_bench, table
+import pytest
+
+from objnav.cli.main import main
+from replay.bench_nav import (
+    GENERATED_FIRST_SEED,
+    PAPER_TABLE_2,
+    STRATEGIES,
+    BenchScene,
+    NavBenchConfig,
+    NavBenchResult,
+    parse_list,
+    parse_scenes,
+    run_nav_bench,
+    summary,
+    table,
+    verdicts,
+    write_csv,
+    write_parquet,
+)
+from replay.errors import ReplayError
+from tests.recorders.sim.scenes import ONE_ROOM, write
 
 
-def test_protocol_records_evaluates_and_tabulates(tmp_path: Path) -> None:
-    results = run_nav_bench(["random"], ["cup"], 2, tmp_path, workers=1, max_time_s=2.0)
-    assert [r.trial.seed for r in results] == [0, 1]
+@pytest.fixture(scope="module")
+def bench(tmp_path_factory: pytest.TempPathFactory) -> tuple[NavBenchConfig, NavBenchResult]:
+    folder = tmp_path_factory.mktemp("bench")
+    scene = write(folder, ONE_ROOM, "box.toml")
+    config = NavBenchConfig(strategies=("random", "oracle"), targets=("cup", "teddy bear"),
+                            trials=2, out_dir=folder / "runs", workers=2, max_time_s=25.0,
+                            scenes=(BenchScene("box", str(scene)),))
+    return config, run_nav_bench(config)
+
+
+def test_protocol_records_evaluates_and_tabulates(bench: tuple[NavBenchConfig, NavBenchResult]) -> None:
+    config, outcome = bench
+    results = outcome.results
+    assert outcome.skipped == [("box", "teddy bear")]
+    assert [(r.trial.strategy, r.trial.seed) for r in results] == [
+        ("random", 0), ("random", 1), ("oracle", 0), ("oracle", 1)]
     assert all(Path(r.trial.log).exists() for r in results)
-    assert all(not r.success and r.time_s == 2.0 for r in results)
-    text = table(results, 2.0)
-    assert "| random | cup | 2 | timeout |" in text
-    assert "timeout / 50.91 / 0.1" in text  # the paper's row beside ours
+    oracle = [r for r in results if r.trial.strategy == "oracle"]
+    assert all(r.success and r.spl > 0.5 for r in oracle)
+    assert all(r.trajectory and r.shortest_m > 0 for r in results)
+    text = table(results, config.max_time_s)
+    assert "| oracle | cup | 2 |" in text and "| 1.0 |" in text
+    assert "paper" in text and "50.91" not in text  # the paper's numbers are for its apartment
+    assert "| oracle | 2 | 1.00 |" in summary(results)
+    lines = verdicts(results, config.max_time_s)
+    assert any(line.startswith("random mostly fails") for line in lines)
+    figures = outcome.figures
+    assert sorted(p.name for p in figures) == ["trajectories-box-oracle.png",
+                                               "trajectories-box-random.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in figures)
+
+
+def test_rows_round_trip_through_csv_and_parquet(bench: tuple[NavBenchConfig, NavBenchResult],
+                                                 tmp_path: Path) -> None:
+    import polars as pl
+
+    _, outcome = bench
+    results = outcome.results
+    write_csv(results, tmp_path / "rows.csv")
+    write_parquet(results, tmp_path / "rows.parquet")
+    with open(tmp_path / "rows.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    frame = pl.read_parquet(tmp_path / "rows.parquet")
+    assert frame.columns[:7] == ["scene", "strategy", "target", "trial", "seed", "success", "time_s"]
+    assert frame.to_dicts() == [r.row() for r in results]
+    assert [row["strategy"] for row in rows] == [r.trial.strategy for r in results]
+    assert [float(row["spl"]) for row in rows] == [round(r.spl, 4) for r in results]
+    with pytest.raises(ReplayError, match="exists"):
+        write_csv(results, tmp_path / "rows.csv")
+    write_csv(results, tmp_path / "rows.csv", overwrite=True)
+
+
+def test_the_paper_table_is_beside_the_apartment_rows() -> None:
     assert PAPER_TABLE_2[("semantic", "teddy bear")] == (89.18, 19.26, 1.0)
+    assert STRATEGIES == ("random", "traversal", "semantic", "semantic-frontier", "oracle")
+
+
+def test_lists_and_scenes_are_parsed_and_checked() -> None:
+    assert parse_list("cup, teddy bear", "--targets") == ("cup", "teddy bear")
+    with pytest.raises(ReplayError, match="comma-separated"):
+        parse_list("cup,,mouse", "--targets")
+    assert [s.label for s in parse_scenes("generated:2")] == [
+        f"generated-{GENERATED_FIRST_SEED}", f"generated-{GENERATED_FIRST_SEED + 1}"]
+    assert parse_scenes("apartment") == (BenchScene("apartment", "apartment"),)
+    with pytest.raises(ReplayError, match="positive integer"):
+        parse_scenes("generated:0")
+    with pytest.raises(ReplayError, match="unknown strategy 'walk'"):
+        NavBenchConfig(strategies=("walk",))
+
+
+def test_the_command_line_refuses_bad_input_in_one_line(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "nav", "--strategies", "semantic,walk"]) == 1
+    assert "unknown strategy 'walk'" in capsys.readouterr().err
+    existing = tmp_path / "rows.csv"
+    existing.write_text("mine")
+    assert main(["bench", "nav", "--csv", str(existing), "--out-dir", str(tmp_path)]) == 1
+    assert "exists" in capsys.readouterr().err and existing.read_text() == "mine"
+    assert main(["bench", "nav", "--targets", "giraffe", "--out-dir", str(tmp_path)]) == 1
+    assert "no scene has any of the targets giraffe" in capsys.readouterr().err
+
+
+def test_the_command_runs_a_tiny_protocol(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scene = write(tmp_path, ONE_ROOM, "box.toml")
+    code = main(["bench", "nav", "--strategies", "oracle", "--targets", "cup", "--trials", "1",
+                 "--scenes", str(scene), "--max-time", "25", "--workers", "1",
+                 "--out-dir", str(tmp_path / "runs"), "--csv", str(tmp_path / "rows.csv")])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "| oracle | cup | 1 |" in out and "trajectories:" in out
+    assert (tmp_path / "rows.csv").read_text().startswith("scene,strategy,target,trial")

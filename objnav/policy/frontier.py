@@ -1,0 +1,368 @@
+"""Semantic-frontier search (beyond the paper): the decision node's choice among related
+objects, with the random fallback replaced by frontier exploration.
+
+Candidates are the frontiers of the passable grid (the brain's map when it hands the policy
+one, else the map grown from depth, objnav.policy.exploration.DepthMap) and the remembered
+objects related to the target. A frontier is worth ``frontier_base`` plus what the related
+objects seen near it promise (relatedness, discounted by their distance from it), scaled down
+for small frontiers; an object is worth its relatedness; either is discounted by the robot's
+geodesic travel distance to it (fast marching over the map). The best is the goal until one
+beats it by the switch margin; frontiers are driven to until they are seen past, objects until
+reached (then they and what stands beside them count as visited). The robot looks round once at
+the start, so that the first choice is made on the whole surroundings. The target, seen or
+remembered, is approached as by the decision node. Random moves only when the map offers
+nothing at all.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from objnav.mapping.grid import MapGrid
+from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
+from objnav.planning import PlanStatus
+from objnav.policy.base import Action, Observation, PolicyConfig
+from objnav.policy.exploration import (
+    Frontier,
+    FrontierGrid,
+    TravelField,
+    find_frontiers,
+    known_window,
+    travel_field,
+)
+from objnav.policy.memory import ObjectMemory, Remembered
+from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule, distance_to, wrap
+from objnav.policy.random_search import RandomSearch
+
+EVALUATE_NS = 1_000_000_000
+STUCK_NS = 6_000_000_000
+# A goal is given up as unreachable when this many plans in a row found no path to it.
+UNREACHABLE_PLANS = 3
+GIVEN_UP_NS = 60_000_000_000
+FRONTIER_CLASS = "frontier"
+
+
+@dataclass(frozen=True)
+class FrontierWeights:
+    distance_scale_m: float = 4.0  # score *= exp(-travel / scale)
+    frontier_base: float = 0.3  # a frontier with nothing related near it
+    near_scale_m: float = 1.5  # a related object d m from a frontier adds relatedness * exp(-d / scale)
+    near_max_m: float = 3.0
+    min_relatedness: float = 0.15  # less related objects are not worth a detour
+    switch_margin: float = 1.25  # a new choice must beat the current one by this factor
+    object_arrive_m: float = 0.9
+    looked_at_m: float = 1.2  # objects this close to one reached count as visited with it
+    # Turn a full circle at each object reached, as the decision node does. Off by default: the
+    # map shows where to look next, the target stands by the related object it was found
+    # beside (in view on the way there), and every turn adds the wheel odometry's heading
+    # error (2 % of the angle turned) to the map grown on it.
+    look_at_objects: bool = False
+    frontier_arrive_m: float = 0.5
+    min_frontier_cells: int = 6
+    # A goal given up (reached and still a frontier, unreachable, no progress) rules out
+    # frontiers within this distance of it.
+    given_up_m: float = 0.8
+
+
+class _Kind(Enum):
+    FRONTIER = "frontier"
+    OBJECT = "object"
+
+
+@dataclass
+class _Goal:
+    kind: _Kind
+    x: float
+    y: float
+    score: float
+    label: str
+    memory: Remembered | None = None
+    blind: bool = False  # chosen with no path on the map: not given up for that
+
+
+class _Phase(Enum):
+    LOOK = "look"
+    GO = "go"
+    TARGET = "target"
+    WANDER = "wander"
+
+
+class SemanticFrontierSearch:
+    def __init__(self, config: PolicyConfig, rng: np.random.Generator,
+                 weights: FrontierWeights | None = None) -> None:
+        self.config = config
+        self.weights = weights or FrontierWeights()
+        self._navigator = Navigator(config)
+        self._memory = ObjectMemory()
+        self._target = TargetRule(config, self._navigator)
+        self._wanderer = RandomSearch(config, rng)
+        self._phase = _Phase.LOOK
+        self._look_turned = 0.0
+        self._last_yaw: float | None = None
+        self._looked_at_start = False
+        self._goal: _Goal | None = None
+        self._evaluated_at: int | None = None
+        self._progress: tuple[int, float] | None = None
+        self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
+        self._unreachable = 0
+        self._here = (0.0, 0.0)
+        self._sequence = 0
+
+    @property
+    def name(self) -> str:
+        return "semantic-frontier"
+
+    # --- scoring ------------------------------------------------------------------------------
+
+    def _relatedness(self, name: str) -> float:
+        model = self.config.model
+        if model is None or name not in model.classes or self.config.target not in model.classes:
+            return 0.0
+        return model.relatedness(self.config.target, name)
+
+    def _related_objects(self) -> list[tuple[Remembered, float]]:
+        related = [(m, self._relatedness(m.class_name)) for m in self._memory.objects
+                   if m.class_name != self.config.target]
+        return [(m, r) for m, r in related if r >= self.weights.min_relatedness]
+
+    def _ruled_out(self, stamp_ns: int, x: float, y: float) -> bool:
+        """Near a goal given up lately (the map changes: a door may turn out open after all)."""
+        return any(math.hypot(x - gx, y - gy) < self.weights.given_up_m
+                   for when, gx, gy in self._given_up if stamp_ns - when < GIVEN_UP_NS)
+
+    def candidates(self, observation: Observation,
+                   grid: FrontierGrid) -> list[tuple[float, _Goal, Candidate]]:
+        """Every frontier and related, unvisited object with its score, best first."""
+        w = self.weights
+        ox, oy = observation.odom.pose.position[:2]
+        self._here = (ox, oy)
+        window = known_window(grid)
+        if window is None:
+            return []
+        travel = travel_field(grid, (ox, oy), window, self.config.robot_radius_m + 0.05,
+                              CLEARANCE_M)
+        related = self._related_objects()
+        scored: list[tuple[float, _Goal, Candidate]] = []
+        frontiers = find_frontiers(grid, w.min_frontier_cells, window)
+        for index, frontier in enumerate(frontiers):
+            scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
+                                                   related))
+        for memory, relatedness in related:
+            if memory.visited:
+                continue
+            distance = travel.nearest_within(memory.x, memory.y, w.object_arrive_m)
+            if not math.isfinite(distance):
+                continue
+            score = relatedness * math.exp(-distance / w.distance_scale_m)
+            goal = _Goal(_Kind.OBJECT, memory.x, memory.y, score, memory.class_name, memory)
+            scored.append((score, goal, Candidate(memory.class_name, relatedness, score, distance,
+                                                  (memory.x, memory.y, 0.0), memory.instance_id)))
+        if not scored:
+            # Nothing reachable on the map: a map grown from drifting odometry closes doors that
+            # are open. Drive at the frontiers as the crow flies (the planner then steers round
+            # what is in view, and looking through the doorway clears it).
+            for index, frontier in enumerate(frontiers):
+                scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier,
+                                                       None, related))
+        return sorted(scored, key=lambda s: (-s[0], s[1].kind.value, s[1].x, s[1].y))
+
+    def _frontier_candidate(self, stamp_ns: int, index: int, frontier: Frontier,
+                            travel: TravelField | None, related: list[tuple[Remembered, float]]
+                            ) -> list[tuple[float, _Goal, Candidate]]:
+        """The frontier as a candidate; with ``travel`` None, at twice its straight distance."""
+        w = self.weights
+        gx, gy = frontier.goal
+        if self._ruled_out(stamp_ns, gx, gy):
+            return []
+        if travel is None:
+            distance = 2 * math.hypot(gx - self._here[0], gy - self._here[1])
+        else:
+            distance = travel.at_cell(*frontier.goal_cell)
+        if not math.isfinite(distance):
+            return []
+        promise, near = 0.0, ""
+        for memory, relatedness in related:
+            apart = math.hypot(memory.x - frontier.centroid[0], memory.y - frontier.centroid[1])
+            value = relatedness * math.exp(-apart / w.near_scale_m) if apart <= w.near_max_m else 0.0
+            if value > promise:
+                promise, near = value, memory.class_name
+        size = min(1.0, math.sqrt(frontier.cells / 20))
+        value = (w.frontier_base + promise) * size
+        score = value * math.exp(-distance / w.distance_scale_m)
+        label = f"frontier near {near}" if near else FRONTIER_CLASS
+        goal = _Goal(_Kind.FRONTIER, gx, gy, score, label, blind=travel is None)
+        return [(score, goal, Candidate(label, value, score, distance, (gx, gy, 0.0), index))]
+
+    # --- decisions ----------------------------------------------------------------------------
+
+    def _decide(self, observation: Observation, mode: DecisionMode, reason: str,
+                candidates: list[tuple[float, _Goal, Candidate]]) -> Decision:
+        goal = self._goal
+        memory = goal.memory if goal else None
+        decision = Decision(
+            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            strategy=self.name, target=self.config.target,
+            chosen_class=goal.label if goal else "",
+            chosen_instance=memory.instance_id if memory else -1,
+            chosen_score=goal.score if goal else 0.0,
+            candidates=tuple(c for _, _, c in candidates[:10]),
+            goal=Pose.from_xy_yaw(goal.x, goal.y, 0.0) if goal else None,
+            reason=reason, frame_id=observation.odom.frame_id)
+        self._sequence += 1
+        return decision
+
+    def act(self, observation: Observation) -> Action:
+        self._navigator.observe(observation)
+        self._memory.remember(observation)
+        action = self._choose(observation)
+        velocity = self._navigator.unstick(observation, action.velocity)
+        return Action(velocity, action.decision, self._navigator.path)
+
+    def _choose(self, observation: Observation) -> Action:
+        found = self._target.act(observation, self._memory)
+        if found is not None:
+            decision = None
+            if found.reason is not None:
+                self._phase = _Phase.TARGET
+                ox, oy = observation.odom.pose.position[:2]
+                remembered = self._memory.nearest(self.config.target, ox, oy)
+                self._goal = None if remembered is None else _Goal(
+                    _Kind.OBJECT, remembered.x, remembered.y, 1.0, self.config.target, remembered)
+                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.reason, [])
+            return Action(found.velocity, decision)
+        if self._phase is _Phase.LOOK:
+            looking = self._look(observation)
+            if looking is not None:
+                return looking
+        # The brain's map when it gives one (in the SLAM frame), else the one grown from depth.
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        decision = None
+        if self._evaluated_at is None or observation.stamp_ns - self._evaluated_at >= EVALUATE_NS:
+            self._evaluated_at = observation.stamp_ns
+            decision = self._choose_goal(observation, self.candidates(observation, grid))
+        if self._goal is None:  # the map may be wrong somewhere: random moves until it changes
+            return self._wander(observation, "no frontier or related object left", decision)
+        return self._go(observation, self._goal, decision)
+
+    def _look(self, observation: Observation) -> Action | None:
+        """Turning a full circle (at the start, at objects reached); None once done."""
+        yaw = observation.odom.pose.yaw
+        decision = None
+        if self._last_yaw is None and not self._looked_at_start:
+            self._looked_at_start = True
+            decision = self._decide(observation, DecisionMode.LOOK_AROUND,
+                                    "looking around before the first choice", [])
+        if self._last_yaw is not None:
+            self._look_turned += abs(wrap(yaw - self._last_yaw))
+        self._last_yaw = yaw
+        if self._look_turned < 2 * math.pi - 0.3:
+            return Action(Velocity(0.0, self.config.max_angular_rps * 0.7), decision)
+        self._phase, self._goal, self._evaluated_at = _Phase.GO, None, None
+        return None
+
+    def _start_look(self) -> None:
+        self._phase, self._look_turned, self._last_yaw = _Phase.LOOK, 0.0, None
+
+    def _choose_goal(self, observation: Observation,
+                     candidates: list[tuple[float, _Goal, Candidate]]) -> Decision | None:
+        """Keep the current goal unless it is gone or a candidate beats it by the margin."""
+        current = self._goal
+        if current is not None:
+            same = self._same_goal(current, candidates)
+            if same is None:
+                current = None
+            else:
+                current.score, current.x, current.y = same.score, same.x, same.y
+        if not candidates:
+            self._goal = None
+            return None
+        best = candidates[0][1]
+        if current is not None and (best is current or best.score <= current.score
+                                    * self.weights.switch_margin):
+            self._goal = current
+            return None
+        previous = self._goal
+        self._goal, self._progress, self._unreachable = best, None, 0
+        self._phase = _Phase.GO
+        mode = (DecisionMode.EXPLORE_FRONTIER if best.kind is _Kind.FRONTIER
+                else DecisionMode.APPROACH_RELATED)
+        what = (f"{best.label} at {best.x:.1f}, {best.y:.1f}" if best.kind is _Kind.FRONTIER
+                else f"most related object: {best.label} "
+                     f"(relatedness {self._relatedness(best.label):.2f})")
+        if previous is None:
+            reason = what
+        elif current is None:
+            reason = f"{previous.label} is gone: {what}"
+        else:
+            reason = f"switch to {best.label}: {best.score:.2f} beats {previous.label}"
+        return self._decide(observation, mode, reason, candidates)
+
+    @staticmethod
+    def _same_goal(goal: _Goal, candidates: list[tuple[float, _Goal, Candidate]]) -> _Goal | None:
+        """The current goal among the new candidates (frontiers move as the map grows)."""
+        if goal.kind is _Kind.OBJECT:
+            return next((g for _, g, _ in candidates if g.memory is goal.memory), None)
+        frontiers = [g for _, g, _ in candidates if g.kind is _Kind.FRONTIER]
+        nearest = min(frontiers, key=lambda g: math.hypot(g.x - goal.x, g.y - goal.y), default=None)
+        if nearest is None or math.hypot(nearest.x - goal.x, nearest.y - goal.y) > 1.0:
+            return None
+        return nearest
+
+    def _go(self, observation: Observation, goal: _Goal, decision: Decision | None) -> Action:
+        w = self.weights
+        distance = distance_to(observation, goal.x, goal.y)
+        arrive = w.object_arrive_m if goal.kind is _Kind.OBJECT else w.frontier_arrive_m
+        reached = distance < arrive
+        stuck = self._stuck(observation, distance)
+        if self._navigator.status is PlanStatus.UNREACHABLE:
+            self._unreachable += 1
+            self._navigator.status = PlanStatus.OK  # counted once per plan
+        unreachable = self._unreachable >= UNREACHABLE_PLANS and not goal.blind
+        if reached or stuck or unreachable:
+            self._unreachable = 0
+            why = "reached" if reached else "no progress" if stuck else "unreachable"
+            self._goal, self._evaluated_at, self._progress = None, None, None
+            if goal.kind is _Kind.OBJECT:
+                assert goal.memory is not None
+                goal.memory.visited = True
+                # Looking round from here shows what stands beside it as well as it.
+                ox, oy = observation.odom.pose.position[:2]
+                for other in self._memory.objects:
+                    if math.hypot(other.x - ox, other.y - oy) < w.looked_at_m:
+                        other.visited = True
+                if w.look_at_objects:
+                    self._start_look()
+                    note = self._decide(observation, DecisionMode.LOOK_AROUND,
+                                        f"{goal.label} {why}: turning around for better "
+                                        "candidates", [])
+                    return Action(Velocity(0.0, self.config.max_angular_rps * 0.7),
+                                  decision or note)
+                note = self._decide(observation, DecisionMode.APPROACH_RELATED,
+                                    f"{goal.label} {why}: choosing again", [])
+                return Action(Velocity(), decision or note)
+            self._given_up.append((observation.stamp_ns, goal.x, goal.y))
+            note = self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
+                                f"{goal.label} {why}: choosing again", [])
+            return Action(Velocity(), decision or note)
+        radius = (w.object_arrive_m if goal.kind is _Kind.OBJECT else w.frontier_arrive_m) * 0.8
+        return Action(self._navigator.drive_to(observation, goal.x, goal.y, radius), decision)
+
+    def _stuck(self, observation: Observation, distance: float) -> bool:
+        if self._progress is None or distance < self._progress[1] - 0.2:
+            self._progress = (observation.stamp_ns, distance)
+            return False
+        return observation.stamp_ns - self._progress[0] > STUCK_NS
+
+    def _wander(self, observation: Observation, why: str,
+                decision: Decision | None = None) -> Action:
+        action = self._wanderer.act(observation)
+        if self._phase is not _Phase.WANDER or action.decision is not None:
+            self._phase = _Phase.WANDER
+            reason = why + (": " + action.decision.reason if action.decision else "")
+            decision = self._decide(observation, DecisionMode.RANDOM, reason, [])
+        return Action(action.velocity, decision)

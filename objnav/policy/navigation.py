@@ -1,0 +1,181 @@
+"""Getting somewhere on purpose, shared by the strategies that do: fast-marching paths over the
+map (or over obstacles grown from depth when the brain does not map), steering round what is in
+view, backing off when forward commands do not move the robot, and the target rule — the target
+in view or remembered is approached, as by the paper's decision node."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from objnav.messages.convert import Velocity
+from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
+from objnav.policy.base import Observation, PolicyConfig, approach, best_of_class, steer
+from objnav.policy.exploration import DepthMap
+from objnav.policy.memory import ObjectMemory
+
+REPLAN_NS = 500_000_000
+BLOCKED_NS = 2_000_000_000
+BACK_OFF_NS = 1_000_000_000
+BACK_OFF_TURN = 0.5  # rad/s while backing off
+# A remembered target closer than this, yet not in view: turn round to find it.
+TARGET_HERE_M = 0.7
+# Paths keep at least this much further from obstacles than the robot's radius; beyond it the
+# planner's speed field keeps them in the middle of what is free (a door 0.9 m wide leaves a
+# robot of 0.18 m radius 0.27 m on either side, which a map grown from drifting odometry
+# narrows further).
+CLEARANCE_M = 0.02
+
+
+def wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def bearing_to(observation: Observation, x: float, y: float) -> float:
+    """Angle (rad, left positive) from the robot's heading to the point (x, y)."""
+    ox, oy = observation.odom.pose.position[:2]
+    return wrap(math.atan2(y - oy, x - ox) - observation.odom.pose.yaw)
+
+
+def distance_to(observation: Observation, x: float, y: float) -> float:
+    ox, oy = observation.odom.pose.position[:2]
+    return math.hypot(x - ox, y - oy)
+
+
+def half_fov(observation: Observation) -> float:
+    """Half the camera's horizontal field of view (rad); 30 degrees before camera info."""
+    k = observation.intrinsics
+    return math.atan2(k.width / 2, k.fx) if k is not None else math.radians(30.0)
+
+
+class Navigator:
+    """Drives to points along planned paths over the brain's map or, without one, over a map
+    grown from depth (``depth_map``); ``observe`` first at every step."""
+
+    def __init__(self, config: PolicyConfig) -> None:
+        self.config = config
+        self.depth_map = DepthMap(config.robot_radius_m)
+        self.planner = FastMarchingPlanner(self.depth_map, config.robot_radius_m + CLEARANCE_M,
+                                           clearance_m=0.6)
+        self.status = PlanStatus.OK  # of the latest plan
+        self.path: tuple[tuple[float, float], ...] | None = None  # planned at this step
+        self._waypoint: tuple[float, float] | None = None
+        self._planned_at = 0
+        self._planned_for: tuple[float, float] | None = None
+        self._moving_since: tuple[int, float, float] | None = None
+        self._backing_until: int | None = None
+        self._back_offs = 0
+
+    def observe(self, observation: Observation) -> None:
+        self.path = None
+        if observation.grid is not None:
+            self.planner.grid = observation.grid
+        else:
+            (x, y, _), yaw = observation.odom.pose.position, observation.odom.pose.yaw
+            if observation.obstacles is not None:
+                self.depth_map.update(observation.obstacles, x, y, yaw, half_fov(observation))
+            # Where the robot drove is free, whatever points from drifted poses say.
+            self.depth_map.visit(x, y)
+
+    @property
+    def grid(self) -> PlanningGrid:
+        """The grid planned on: the brain's map when it gives one, else the depth map."""
+        return self.planner.grid
+
+    def drive_to(self, observation: Observation, x: float, y: float, radius_m: float) -> Velocity:
+        """Toward (x, y) along the fast-marching path (replanned every REPLAN_NS, when the goal
+        changes or the waypoint is reached); straight at it when no path is known."""
+        ox, oy = observation.odom.pose.position[:2]
+        due = (self._waypoint is None or observation.stamp_ns - self._planned_at >= REPLAN_NS
+               or math.hypot(self._waypoint[0] - ox, self._waypoint[1] - oy) < 0.2
+               or self._planned_for != (x, y))
+        if due:
+            plan = self.planner.plan((ox, oy), (x, y), radius_m)
+            self.status = plan.status
+            reachable = plan.status is not PlanStatus.UNREACHABLE
+            self._waypoint = plan.waypoint if reachable else (x, y)
+            self.path = plan.path if reachable else None
+            self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
+        wx, wy = self._waypoint if self._waypoint is not None else (x, y)
+        return steer(bearing_to(observation, wx, wy), distance_to(observation, x, y), observation,
+                     self.config)
+
+    def unstick(self, observation: Observation, velocity: Velocity,
+                turn: float | None = None) -> Velocity:
+        """Back off when forward commands have not moved the robot for a while (a door jamb
+        or table corner beside the robot, out of the camera's view), turning at ``turn`` rad/s
+        or, by default, to either side in turn (which side the obstacle is on is not known)."""
+        x, y = observation.odom.pose.position[:2]
+        if turn is None:
+            turn = BACK_OFF_TURN if self._back_offs % 2 else -BACK_OFF_TURN
+        if self._backing_until is not None:
+            if observation.stamp_ns < self._backing_until:
+                return Velocity(-0.15, turn)
+            self._backing_until = None
+            self._waypoint = None  # replan from where the robot ended up
+        if velocity.linear <= 0:
+            self._moving_since = None
+            return velocity
+        if self._moving_since is None or math.hypot(x - self._moving_since[1],
+                                                    y - self._moving_since[2]) > 0.05:
+            self._moving_since = (observation.stamp_ns, x, y)
+        elif observation.stamp_ns - self._moving_since[0] > BLOCKED_NS:
+            self._moving_since = None
+            self._backing_until = observation.stamp_ns + BACK_OFF_NS
+            self._back_offs += 1
+            return Velocity(-0.15, turn)
+        return velocity
+
+    @property
+    def backing_off(self) -> bool:
+        return self._backing_until is not None
+
+
+@dataclass(frozen=True)
+class TargetStep:
+    velocity: Velocity
+    instance_id: int
+    # Set on the step the rule takes over (the strategy publishes a decision then).
+    reason: str | None = None
+
+
+class TargetRule:
+    """The target in view → go to it (along the planned path while it is far, straight at it
+    when close); seen before and out of view now → keep going to where it was seen; there and
+    still not in view → turn round to find it."""
+
+    def __init__(self, config: PolicyConfig, navigator: Navigator, arrive_m: float = 0.9) -> None:
+        self.config = config
+        self.navigator = navigator
+        self.arrive_m = arrive_m
+        self.engaged = False
+
+    def act(self, observation: Observation, memory: ObjectMemory) -> TargetStep | None:
+        """The step toward the target, or None while it has never been seen."""
+        config = self.config
+        target = best_of_class(observation.detections, config.target)
+        ox, oy = observation.odom.pose.position[:2]
+        remembered = memory.nearest(config.target, ox, oy)
+        if target is None and remembered is None:
+            return None
+        reason = None
+        if not self.engaged:
+            self.engaged = True
+            reason = "target in view" if target is not None else "target remembered"
+        if target is not None:
+            instance = int(target.instance_id) if target.instance_id.isdigit() else -1
+            if remembered is not None and target.position is not None and target.position[2] > 1.0:
+                velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
+                                                   self.arrive_m)
+            else:
+                velocity = approach(target, observation, config)
+            return TargetStep(velocity, instance, reason)
+        assert remembered is not None
+        if distance_to(observation, remembered.x, remembered.y) < TARGET_HERE_M:
+            bearing = bearing_to(observation, remembered.x, remembered.y)
+            turn = bearing if abs(bearing) > 0.15 else 1.0  # faced it and it is not there: look
+            velocity = Velocity(0.0, math.copysign(config.max_angular_rps * 0.6, turn))
+        else:
+            velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
+                                               self.arrive_m)
+        return TargetStep(velocity, remembered.instance_id, reason)

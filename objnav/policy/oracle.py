@@ -1,0 +1,279 @@
+"""The oracle, the lower bound: it knows the scene. From the true free space it computes the
+travel time to the zone within reach of the target instances (fast marching, slower near
+obstacles so that the path keeps clear of corners), drives down it to the nearest instance and
+turns to face it. Its knowledge (``PolicyConfig.ground_truth``) is in the scene's frame; the
+robot's pose is the map frame's, whose origin is the start pose."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from objnav.messages.convert import Decision, DecisionMode, Pose, Velocity
+from objnav.policy.base import Action, GroundTruth, Observation, PolicyConfig, steer
+from objnav.policy.errors import PolicyError
+from objnav.policy.navigation import Navigator
+
+# The goal zone stops short of the success radius by this much: SLAM's pose is not exact.
+ZONE_MARGIN_M = 0.2
+CLEARANCE_M = 0.4  # speed drops inside this distance of obstacles
+MARGIN_M = 0.1
+LOOKAHEAD_M = 0.3
+FACING_RAD = 0.08
+# Fitting depth points to the scene: points used per frame, iterations, what counts as a point
+# on an obstacle (farther ones are furniture the raster lacks, or noise), the damping and the
+# largest step per iteration.
+FIT_POINTS = 300
+FIT_MIN_POINTS = 30
+FIT_ITERATIONS = 4
+FIT_INLIER_M = 0.3
+FIT_DAMPING = 5.0
+FIT_MAX_STEP_M = 0.05
+FIT_MAX_TURN = 0.02
+
+
+def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
+                    box: tuple[float, float, float, float, float]) -> npt.NDArray[np.float64]:
+    """Distance from each point to a rotated rectangle (0 inside)."""
+    cx, cy, sx, sy, yaw = box
+    lx, ly = gx - cx, gy - cy
+    cos, sin = math.cos(yaw), math.sin(yaw)
+    u = np.abs(cos * lx + sin * ly) - sx / 2
+    v = np.abs(-sin * lx + cos * ly) - sy / 2
+    return np.asarray(np.hypot(np.maximum(u, 0), np.maximum(v, 0)))
+
+
+class SceneLocaliser:
+    """Keeps the robot's pose in the scene from drifting with the odometry: each frame's depth
+    points are fitted to the scene's walls and furniture (a few Gauss-Newton steps on their
+    distance to the nearest obstacle), and the correction is kept for the poses that follow."""
+
+    def __init__(self, truth: GroundTruth) -> None:
+        assert truth.obstacles is not None
+        self.truth = truth
+        res = truth.resolution
+        self.field = ndimage.distance_transform_edt(~truth.obstacles) * res
+        self.grad_y, self.grad_x = np.gradient(self.field, res)
+        self.correction = np.eye(3)  # scene_T_scene: applied to the pose from the odometry
+
+    def _sample(self, grid: npt.NDArray[np.float64], x: npt.NDArray[np.float64],
+                y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        t = self.truth
+        rows = (y - t.origin[1]) / t.resolution - 0.5
+        cols = (x - t.origin[0]) / t.resolution - 0.5
+        return np.asarray(ndimage.map_coordinates(grid, [rows, cols], order=1, mode="nearest"))
+
+    def pose(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        """The corrected scene pose of one the odometry puts at (x, y, yaw)."""
+        c = self.correction
+        return (float(c[0, 0] * x + c[0, 1] * y + c[0, 2]), float(c[1, 0] * x + c[1, 1] * y + c[1, 2]),
+                math.remainder(yaw + math.atan2(c[1, 0], c[0, 0]), 2 * math.pi))
+
+    def fit(self, points: npt.NDArray[np.float64], robot: tuple[float, float]) -> None:
+        """Refine the correction on depth points (N, 2), already in the scene frame through it."""
+        if len(points) < FIT_MIN_POINTS:
+            return
+        step = max(1, len(points) // FIT_POINTS)
+        px, py = points[::step, 0].copy(), points[::step, 1].copy()
+        rx, ry = robot
+        total = np.eye(3)
+        for _ in range(FIT_ITERATIONS):
+            d = self._sample(self.field, px, py)
+            near = d < FIT_INLIER_M
+            if near.sum() < FIT_MIN_POINTS:
+                return
+            gx, gy = self._sample(self.grad_x, px, py)[near], self._sample(self.grad_y, px, py)[near]
+            vx, vy = px[near] - rx, py[near] - ry
+            jacobian = np.column_stack([gx, gy, gx * -vy + gy * vx])
+            hessian = jacobian.T @ jacobian + FIT_DAMPING * np.diag([1.0, 1.0, 1.0])
+            delta = np.linalg.solve(hessian, -jacobian.T @ d[near])
+            tx, ty = np.clip(delta[:2], -FIT_MAX_STEP_M, FIT_MAX_STEP_M)
+            theta = float(np.clip(delta[2], -FIT_MAX_TURN, FIT_MAX_TURN))
+            cos, sin = math.cos(theta), math.sin(theta)
+            # A turn about the robot, then a shift.
+            step_t = np.array([[cos, -sin, rx - cos * rx + sin * ry + tx],
+                               [sin, cos, ry - sin * rx - cos * ry + ty], [0.0, 0.0, 1.0]])
+            px, py = (step_t[0, 0] * px + step_t[0, 1] * py + step_t[0, 2],
+                      step_t[1, 0] * px + step_t[1, 1] * py + step_t[1, 2])
+            rx, ry = rx + tx, ry + ty
+            total = step_t @ total
+        self.correction = total @ self.correction
+
+
+class OracleSearch:
+    def __init__(self, config: PolicyConfig, rng: np.random.Generator) -> None:
+        if config.ground_truth is None:
+            raise PolicyError("the oracle strategy needs the scene's ground truth "
+                              "(PolicyConfig.ground_truth)")
+        self.config = config
+        self.truth = config.ground_truth
+        self._rng = rng  # unused: the oracle is deterministic; kept for the common signature
+        self._travel, self._zone = self._travel_time(self.truth)
+        if not np.isfinite(self._travel).any():
+            raise PolicyError(f"the oracle finds no free cell within reach of a {config.target}")
+        self._navigator = Navigator(config)  # for its back-off when blocked
+        self._localiser = SceneLocaliser(self.truth) if self.truth.obstacles is not None else None
+        self._sequence = 0
+        self._started = False
+        self._arrived = False
+
+    @property
+    def name(self) -> str:
+        return "oracle"
+
+    def _travel_time(self, truth: GroundTruth) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        """Travel time (s at unit speed in the open) to the goal zone over the free space; inf
+        outside it and where the zone cannot be reached."""
+        import skfmm
+
+        rows, cols = truth.free.shape
+        ys = truth.origin[1] + (np.arange(rows) + 0.5) * truth.resolution
+        xs = truth.origin[0] + (np.arange(cols) + 0.5) * truth.resolution
+        gx, gy = np.meshgrid(xs, ys)
+        near = np.full(truth.free.shape, np.inf)
+        for box in truth.targets:
+            near = np.minimum(near, distance_to_box(gx, gy, box))
+        clearance = ndimage.distance_transform_edt(truth.free) * truth.resolution
+        # The robot knows the scene but not exactly where it is in it (its pose drifts): paths
+        # keep MARGIN_M more than its radius off obstacles wherever the scene allows.
+        zone = np.zeros_like(truth.free)
+        passable = truth.free
+        for passable in (truth.free & (clearance > MARGIN_M), truth.free):
+            for reach in (truth.success_radius_m - ZONE_MARGIN_M, truth.success_radius_m):
+                zone = passable & (near <= reach)
+                if zone.any():
+                    break
+            if zone.any():
+                break
+        if not zone.any():
+            return np.full(truth.free.shape, np.inf), zone
+        # Slow near obstacles, much slower very near: the path takes the middle of corridors
+        # and doors, a little longer than the geodesic, and the drifting pose stays off walls.
+        speed = np.clip(clearance / CLEARANCE_M, 0.05, 1.0)
+        phi = np.ma.MaskedArray(np.where(zone, -1.0, 1.0), mask=~passable)
+        try:
+            travel = skfmm.travel_time(phi, speed, dx=truth.resolution)
+        except ValueError:
+            return np.full(truth.free.shape, np.inf), zone
+        filled = np.ma.filled(travel, np.inf).astype(np.float64)
+        filled[zone] = 0.0
+        return filled, zone
+
+    def _cell(self, x: float, y: float) -> tuple[int, int]:
+        t = self.truth
+        return (math.floor((y - t.origin[1]) / t.resolution),
+                math.floor((x - t.origin[0]) / t.resolution))
+
+    def _centre(self, row: int, col: int) -> tuple[float, float]:
+        t = self.truth
+        return (t.origin[0] + (col + 0.5) * t.resolution, t.origin[1] + (row + 0.5) * t.resolution)
+
+    def _inside(self, row: int, col: int) -> bool:
+        rows, cols = self._travel.shape
+        return bool(0 <= row < rows and 0 <= col < cols)
+
+    def _next_point(self, x: float, y: float) -> tuple[float, float] | None:
+        """The cell of least travel time within LOOKAHEAD_M: the steepest way down."""
+        row, col = self._cell(x, y)
+        reach = math.ceil(LOOKAHEAD_M / self.truth.resolution)
+        r0, c0 = max(0, row - reach), max(0, col - reach)
+        window = self._travel[r0:row + reach + 1, c0:col + reach + 1].copy()
+        if window.size == 0:
+            return None
+        dr, dc = np.indices(window.shape)
+        window[np.hypot(dr + r0 - row, dc + c0 - col) * self.truth.resolution > LOOKAHEAD_M] = np.inf
+        best = np.unravel_index(int(np.argmin(window)), window.shape)
+        if not np.isfinite(window[best]):
+            return None
+        return self._centre(int(best[0]) + r0, int(best[1]) + c0)
+
+    def path(self, x: float, y: float, max_steps: int = 2000) -> tuple[tuple[float, float], ...]:
+        """The descent from (x, y) to the goal zone, in the scene's frame."""
+        points = [(x, y)]
+        for _ in range(max_steps):
+            row, col = self._cell(*points[-1])
+            if self._inside(row, col) and self._zone[row, col]:
+                break
+            following = self._next_point(*points[-1])
+            if following is None or following == points[-1]:
+                break
+            points.append(following)
+        return tuple(points)
+
+    def _nearest_target(self, x: float, y: float) -> tuple[float, float]:
+        gx, gy = np.array([x]), np.array([y])
+        box = min(self.truth.targets, key=lambda b: (float(distance_to_box(gx, gy, b)[0]), b))
+        return box[0], box[1]
+
+    def _localise(self, observation: Observation, x: float, y: float,
+                  yaw: float) -> tuple[float, float, float]:
+        """The pose corrected by fitting this step's depth points (if any) to the scene."""
+        assert self._localiser is not None
+        localiser = self._localiser
+        points = observation.obstacles
+        if points is not None and len(points):
+            sx, sy, start_yaw = self.truth.start
+            cos, sin = math.cos(start_yaw), math.sin(start_yaw)
+            wx = sx + cos * points[:, 0] - sin * points[:, 1]
+            wy = sy + sin * points[:, 0] + cos * points[:, 1]
+            c = localiser.correction
+            here = localiser.pose(x, y, yaw)
+            localiser.fit(np.column_stack([c[0, 0] * wx + c[0, 1] * wy + c[0, 2],
+                                           c[1, 0] * wx + c[1, 1] * wy + c[1, 2]]), here[:2])
+        return localiser.pose(x, y, yaw)
+
+    def _decide(self, observation: Observation, mode: DecisionMode, reason: str,
+                goal: tuple[float, float]) -> Decision:
+        mx, my = self.truth.to_map(*goal)
+        decision = Decision(
+            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            strategy=self.name, target=self.config.target, chosen_class=self.config.target,
+            chosen_score=1.0, goal=Pose.from_xy_yaw(mx, my, 0.0), reason=reason,
+            frame_id=observation.odom.frame_id)
+        self._sequence += 1
+        return decision
+
+    def act(self, observation: Observation) -> Action:
+        config = self.config
+        mx, my = observation.odom.pose.position[:2]
+        x, y, yaw = self.truth.from_map(mx, my, observation.odom.pose.yaw)
+        if self._localiser is not None:
+            x, y, yaw = self._localise(observation, x, y, yaw)
+        target = self._nearest_target(x, y)
+        decision = None
+        plan = None
+        row, col = self._cell(x, y)
+        in_zone = self._inside(row, col) and bool(self._zone[row, col])
+        if not self._started:
+            self._started = True
+            cost = float(self._travel[row, col]) if self._inside(row, col) else math.inf
+            route = self.path(x, y)
+            plan = tuple(self.truth.to_map(px, py) for px, py in route)
+            length = sum(math.dist(a, b) for a, b in itertools.pairwise(route))
+            if not in_zone:
+                decision = self._decide(
+                    observation, DecisionMode.APPROACH_TARGET,
+                    f"oracle: shortest path to the {config.target}, {length:.1f} m"
+                    + ("" if math.isfinite(cost) else " (start off the free space)"), target)
+        if in_zone:
+            bearing = math.remainder(math.atan2(target[1] - y, target[0] - x) - yaw, 2 * math.pi)
+            if not self._arrived:
+                self._arrived = True
+                decision = self._decide(observation, DecisionMode.STOP,
+                                        f"within reach of the {config.target}: facing it", target)
+            if abs(bearing) <= FACING_RAD:
+                return Action(Velocity(), decision, plan)
+            turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
+            return Action(Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing)), decision, plan)
+        waypoint = self._next_point(x, y)
+        if waypoint is None:  # off the free space (pose error): back towards it
+            return Action(Velocity(-0.1, 0.0), decision, plan)
+        bearing = math.remainder(math.atan2(waypoint[1] - y, waypoint[0] - x) - yaw, 2 * math.pi)
+        # Through what the camera shows free: the pose drifts a little from the scene's frame.
+        velocity = steer(bearing, float(self._travel[row, col]) if self._inside(row, col)
+                         else 1.0, observation, config)
+        return Action(self._navigator.unstick(observation, velocity), decision, plan)

@@ -1,0 +1,112 @@
+"""Semantic-frontier search: the target first, then the best of related objects and frontiers
+(relatedness and travel distance), a look round at the start, random moves with nothing left."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from objnav.mapping.grid import FREE, UNKNOWN
+from objnav.messages import convert as c
+from objnav.policy import Policy, PolicyConfig, Strategy, make_policy
+from objnav.policy.base import Action
+from objnav.semantic.paper import load_model
+from tests.objnav.policy.observations import map_grid, observe, room
+
+
+def frontier_search() -> Policy:
+    # paper-office: cup -> book 1.0, potted plant 0.722, mouse 0.096
+    return make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+        target="cup", model=load_model("paper-office")), np.random.default_rng(0))
+
+
+def look_round(policy: Policy, x: float, y: float, **kwargs: Any) -> tuple[list[Action], float]:
+    """Steps on the spot while the policy turns round at the start; the actions, the last time."""
+    actions, yaw, t = [], 0.0, 0.0
+    for _ in range(80):
+        action = policy.act(observe(t, x, y, yaw, **kwargs))
+        actions.append(action)
+        if action.velocity.linear != 0 or (action.decision is not None and action.decision.mode
+                                           is not c.DecisionMode.LOOK_AROUND):
+            break
+        yaw, t = yaw + action.velocity.angular * 0.1, t + 0.1
+    return actions, t
+
+
+def open_room() -> np.ndarray:
+    """6 m x 3 m with a doorway at each end leading into unknown space."""
+    cells = room(6.0, 3.0)
+    cells[25:35, :5] = FREE
+    cells[25:35, -5:] = FREE
+    return np.pad(cells, ((0, 0), (20, 20)), constant_values=UNKNOWN)  # 1 m beyond each end
+
+
+def test_the_target_in_view_comes_first() -> None:
+    action = frontier_search().act(observe(0, 0, 0, 0, [("book", 2, (1.0, 1.0)),
+                                                        ("cup", 7, (2.0, 0.0))]))
+    assert action.decision is not None and action.decision.mode is c.DecisionMode.APPROACH_TARGET
+    assert action.decision.chosen_class == "cup"
+
+
+def test_it_looks_round_first_then_heads_for_the_related_object() -> None:
+    grid = map_grid(room(6.0, 4.0), -1.0, -2.0)  # closed: no frontier
+    policy = frontier_search()
+    actions, _ = look_round(policy, 0.0, 0.0, seen=[("book", 2, (3.0, 1.0)), ("mouse", 3, (1.0, 0.0))],
+                            grid=grid)
+    first = actions[0].decision
+    assert first is not None and first.mode is c.DecisionMode.LOOK_AROUND
+    assert all(a.velocity.linear == 0 for a in actions[:-1]) and len(actions) > 30  # a full turn
+    chosen = actions[-1].decision
+    assert chosen is not None and chosen.mode is c.DecisionMode.APPROACH_RELATED
+    assert chosen.chosen_class == "book"  # the mouse is nearer but hardly related
+    assert [cand.class_name for cand in chosen.candidates] == ["book"]  # mouse under 0.15
+    assert chosen.goal is not None and chosen.goal.position[:2] == (3.0, 1.0)
+
+
+def test_the_nearer_frontier_wins_unless_a_related_object_is_by_the_other() -> None:
+    grid = map_grid(open_room(), -1.0, 0.0)  # the room spans x 0 .. 6, doorways at x 0 and 6
+    actions, _ = look_round(frontier_search(), 1.5, 1.5, grid=grid)
+    chosen = actions[-1].decision
+    assert chosen is not None and chosen.mode is c.DecisionMode.EXPLORE_FRONTIER
+    assert chosen.goal is not None and chosen.goal.position[0] < 0.5  # the west doorway
+    assert len(chosen.candidates) >= 2
+    assert all(cand.class_name == "frontier" for cand in chosen.candidates)
+
+    # A potted plant seen at the east doorway: that way promises more than the nearer one.
+    actions, _ = look_round(frontier_search(), 1.5, 1.5, grid=grid,
+                            seen=[("potted plant", 4, (5.6, 1.5))])
+    chosen = actions[-1].decision
+    assert chosen is not None and chosen.goal is not None and chosen.goal.position[0] > 5.0
+    scores = {cand.class_name: cand.score for cand in chosen.candidates}
+    assert set(scores) == {"frontier near potted plant", "potted plant", "frontier"}
+    assert min(scores["frontier near potted plant"], scores["potted plant"]) > scores["frontier"]
+    assert chosen.chosen_score == max(scores.values())
+    assert all(cand.distance > 0 for cand in chosen.candidates)
+
+
+def test_nothing_left_gives_random_moves() -> None:
+    grid = map_grid(room(4.0, 4.0), -2.0, -2.0)
+    actions, _ = look_round(frontier_search(), 0.0, 0.0, grid=grid)
+    decision = actions[-1].decision
+    assert decision is not None and decision.mode is c.DecisionMode.RANDOM
+    assert decision.reason.startswith("no frontier or related object left")
+
+
+def test_without_a_map_it_explores_on_the_one_grown_from_depth() -> None:
+    # No grid from the brain: a wall 3 m ahead in the depth points, open to either side.
+    wall = np.column_stack([np.full(121, 3.0), np.linspace(-0.6, 0.6, 121)])
+    policy = frontier_search()
+    decision = None
+    yaw, t = 0.0, 0.0
+    for _ in range(80):
+        points = wall if abs(math.remainder(yaw, 2 * math.pi)) < 0.5 else np.zeros((0, 2))
+        o = observe(t, 0.0, 0.0, yaw)
+        o = type(o)(**{**o.__dict__, "obstacles": points})
+        action = policy.act(o)
+        if action.decision is not None and action.decision.mode is not c.DecisionMode.LOOK_AROUND:
+            decision = action.decision
+            break
+        yaw, t = yaw + action.velocity.angular * 0.1, t + 0.1
+    assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER

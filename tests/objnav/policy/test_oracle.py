@@ -1,0 +1,68 @@
+"""The oracle: what it is given, and that it drives the shortest way to the target and faces it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from objnav.messages import convert as c
+from objnav.policy import PolicyConfig, PolicyError, Strategy, make_policy
+from objnav.policy.base import GroundTruth
+from recorders.sim.camera import CameraConfig
+from recorders.sim.episode import EpisodeConfig, Outcome, ground_truth, run_episode
+from recorders.sim.scene import load_scene
+from tests.objnav.policy.observations import observe
+from tests.recorders.sim.scenes import ONE_ROOM, write
+
+SMALL_CAMERA = CameraConfig(width=128, height=96)
+
+
+def test_map_and_scene_frames_convert_both_ways() -> None:
+    truth = GroundTruth(start=(2.0, 1.0, math.pi / 2), free=np.ones((2, 2), dtype=bool),
+                        origin=(0.0, 0.0), resolution=0.05, targets=(), success_radius_m=1.0)
+    x, y, yaw = truth.from_map(1.0, 0.0, 0.0)  # 1 m ahead of a robot facing north
+    assert (round(x, 9), round(y, 9), round(yaw, 9)) == (2.0, 2.0, round(math.pi / 2, 9))
+    assert tuple(round(v, 9) for v in truth.to_map(2.0, 2.0)) == (1.0, 0.0)
+
+
+def test_the_oracle_needs_the_ground_truth() -> None:
+    with pytest.raises(PolicyError, match="ground truth"):
+        make_policy(Strategy.ORACLE, PolicyConfig(target="cup"), np.random.default_rng(0))
+
+
+def test_it_knows_the_start_the_episode_draws(tmp_path: Path) -> None:
+    scene_file = write(tmp_path, ONE_ROOM)
+    config = EpisodeConfig(scene=str(scene_file), strategy=Strategy.ORACLE, seed=3,
+                           max_time_s=0.5, min_start_distance_m=1.5, camera=SMALL_CAMERA)
+    truth = ground_truth(config, load_scene(scene_file))
+    result = run_episode(config)
+    assert truth.start == (result.start.x, result.start.y, result.start.yaw)
+    assert truth.targets == ((3.0, 2.0, 0.1, 0.1, 0.0),)
+
+
+def test_the_oracle_takes_the_shortest_way_and_faces_the_target(tmp_path: Path) -> None:
+    scene_file = write(tmp_path, ONE_ROOM)
+    config = EpisodeConfig(scene=str(scene_file), strategy=Strategy.ORACLE, seed=0,
+                           max_time_s=60.0, min_start_distance_m=1.5, camera=SMALL_CAMERA)
+    result = run_episode(config)
+    assert result.outcome is Outcome.SUCCESS, result.summary_line()
+    assert result.path_length_m <= result.shortest_path_m * 1.25 + 0.2
+    assert result.spl > 0.75
+    assert result.decisions >= 1
+
+
+def test_within_reach_it_turns_to_face_the_target() -> None:
+    free = np.ones((80, 80), dtype=bool)  # 4 m x 4 m open
+    truth = GroundTruth(start=(1.3, 2.0, 0.0), free=free, origin=(0.0, 0.0), resolution=0.05,
+                        targets=((2.0, 2.0, 0.1, 0.1, 0.0),), success_radius_m=1.0)
+    policy = make_policy(Strategy.ORACLE, PolicyConfig(target="cup", ground_truth=truth),
+                         np.random.default_rng(0))
+    first = policy.act(observe(0, 0.0, 0.0, math.pi / 2))  # facing north, 0.65 m from it
+    assert first.decision is not None and first.decision.mode is c.DecisionMode.STOP
+    assert first.velocity.linear == 0 and first.velocity.angular < 0  # turns right, to the east
+    assert first.plan is not None
+    facing = policy.act(observe(0.1, 0.0, 0.0, 0.0))
+    assert facing.velocity == c.Velocity()

@@ -1,0 +1,178 @@
+"""Replay of imported real runs: bags written with rosbags from a sim run's sensors, imported with
+objnav import, replayed on the real-run brain (no oracle, no scene, no config.json)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from rosbags.rosbag2 import StoragePlugin
+
+from objnav.cli.main import main
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from objnav.policy import Strategy
+from replay.engine import Changes, Snapshots, replay_log
+from replay.errors import ReplayError
+from replay.reader import LogReader
+from replay.realrun import (
+    REALRUN_ATTACHMENT,
+    DetectionSource,
+    MountSource,
+    RealRunConfig,
+    mount_from_tf,
+)
+from tests.objnav.perception import models
+from tests.replay.bags import HEIGHT_M, NS, PITCH_RAD, write_bag
+
+
+def imported(sim_log: Path, folder: Path, name: str, **bag_options: object) -> Path:
+    bag = write_bag(sim_log, folder / f"{name}-bag", **bag_options)  # type: ignore[arg-type]
+    run = folder / f"{name}.mcap"
+    assert main(["import", str(bag), "-o", str(run), "--target", "cup"]) == 0
+    return run
+
+
+@pytest.fixture(scope="module")
+def real_run(short_sim_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return imported(short_sim_log, tmp_path_factory.mktemp("real"), "run")
+
+
+def raw(path: Path, topic: str) -> list[tuple[int, bytes]]:
+    with LogReader(path) as reader:
+        return [(m.log_time_ns, m.data) for m in reader.raw_messages([topic])]
+
+
+def test_the_real_run_brain_reproduces_the_sim_brains_slam_and_map(
+        real_run: Path, short_sim_log: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    with LogReader(real_run) as reader:
+        assert reader.attachment("config.json") is None
+    out = tmp_path / "replayed.mcap"
+    # Same mount and ground plane as the simulator's brain, logged detections for the oracle's.
+    assert main(["replay", str(real_run), "--ground-plane", "--camera-height", str(HEIGHT_M),
+                 "--camera-pitch", str(PITCH_RAD), "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "real run: semantic search for 'cup', detections logged" in text
+    assert "ground plane on" in text
+    for topic in (Topic.SLAM_POSE, Topic.MAP, Topic.DETECTIONS):
+        assert raw(out, topic) == raw(short_sim_log, topic), topic
+    with LogReader(out) as reader:
+        config = RealRunConfig.from_json((reader.attachment(REALRUN_ATTACHMENT) or b"").decode(),
+                                         "test")
+        assert reader.attachment("semantic_model.json") is not None
+        assert reader.metadata()["objnav.replay"]["brain"] == "real run"
+    assert config.mount is MountSource.FLAGS and config.detections is DetectionSource.LOGGED
+    assert config.strategy is Strategy.SEMANTIC and config.target == "cup" and config.odometry
+
+
+def test_a_replayed_real_run_verifies_and_evaluates(real_run: Path, tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "replayed.mcap"
+    assert main(["replay", str(real_run), "-o", str(out)]) == 0
+    capsys.readouterr()
+    # A replayed log of an imported run rebuilds the same brain from its realrun.json.
+    assert main(["replay", str(out), "--verify"]) == 0
+    text = capsys.readouterr().out
+    assert "identical: every output matches" in text and "(tf)" in text
+    assert main(["eval", "trajectory", "--log", str(out), "--gt-topic", "/ground_truth/pose",
+                 "--est-topic", "/slam/pose", "--json"]) == 0
+    evaluation = json.loads(capsys.readouterr().out)
+    assert evaluation["ate"]["pairs"] >= 35
+    # The default is the real-run brain: no ground plane, yet the sim camera's motion is tracked.
+    assert 0.0 < evaluation["ate"]["rmse"] < 0.3
+
+
+def test_the_mount_comes_from_tf(real_run: Path, short_sim_log: Path, tmp_path: Path) -> None:
+    with LogReader(real_run) as reader:
+        mount = mount_from_tf(reader)
+    assert mount is not None and mount.source is MountSource.TF and mount.note == ""
+    assert mount.height_m == pytest.approx(HEIGHT_M, abs=1e-9)
+    assert mount.pitch_rad == pytest.approx(PITCH_RAD, abs=1e-9)
+    bare = imported(short_sim_log, tmp_path, "no-tf", mount=False)
+    with LogReader(bare) as reader:
+        assert mount_from_tf(reader) is None
+        result = replay_log(reader)
+    assert isinstance(result.config, RealRunConfig)
+    assert result.config.mount is MountSource.IDENTITY and result.config.camera_height_m == 0.0
+
+
+def test_depth_stamped_apart_is_paired_and_odometry_may_be_missing(
+        short_sim_log: Path, tmp_path: Path) -> None:
+    frames = len(raw(short_sim_log, Topic.COLOR_IMAGE))
+    late = imported(short_sim_log, tmp_path, "late-depth", depth_offset_ns=7_000_000)
+    folder = tmp_path / "snapshots"
+    folder.mkdir()
+    with LogReader(late) as reader:
+        result = replay_log(reader, snapshots=Snapshots(folder, every_s=3.0))
+        # A snapshot keeps the pairing state too (a colour image waiting for its depth).
+        start = reader.index.start_ns + 4 * NS
+        resumed = replay_log(reader, start_ns=start, snapshots=Snapshots(folder))
+    assert resumed.resumed_from is not None
+    assert resumed.outputs == [o for o in result.outputs if o.log_time_ns >= start]
+    poses = [o for o in result.outputs if o.topic == Topic.SLAM_POSE]
+    detections = [o for o in result.outputs if o.topic == Topic.DETECTIONS]
+    # Every frame paired (the last one's odometry never comes, so it is not localised).
+    assert len(detections) == frames and len(poses) == frames - 1
+    handheld = imported(short_sim_log, tmp_path, "handheld", odometry=False)
+    with LogReader(handheld) as reader:
+        result = replay_log(reader)
+    assert isinstance(result.config, RealRunConfig) and not result.config.odometry
+    assert len([o for o in result.outputs if o.topic == Topic.SLAM_POSE]) == frames
+
+
+def test_a_learned_detector_on_the_images(real_run: Path, tmp_path: Path) -> None:
+    weights = models.save(models.CentredYolo(), tmp_path / "centred.pt")
+    out = tmp_path / "detected.mcap"
+    assert main(["replay", str(real_run), "--weights", str(weights), "-o", str(out)]) == 0
+    with LogReader(out) as reader:
+        config = RealRunConfig.from_json((reader.attachment(REALRUN_ATTACHMENT) or b"").decode(),
+                                         "test")
+        classes = {d.class_name for m in reader.messages([Topic.DETECTIONS])
+                   for d in c.detections_from_msg(m.message)}
+    assert config.detections is DetectionSource.TORCHSCRIPT and len(config.weights_sha256) == 64
+    assert classes == {"cup", "chair"}  # CentredYolo's two classes
+    assert main(["replay", str(out), "--verify"]) == 0
+    other = models.save(models.Weak(), tmp_path / "centred.pt")  # the same file, new weights
+    assert other == weights
+    with LogReader(out) as reader, pytest.raises(ReplayError, match="not the weights this log"):
+        replay_log(reader)
+
+
+def test_clear_errors_for_imported_runs(real_run: Path, short_sim_log: Path, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(real_run), "--verify"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "an imported run" in err and "-o OUT" in err
+    bare = imported(short_sim_log, tmp_path, "no-detections", detections=False)
+    with LogReader(bare) as reader, pytest.raises(ReplayError, match="no /detections to take"):
+        replay_log(reader, Changes(detections=DetectionSource.LOGGED))
+    assert main(["replay", str(short_sim_log), "--camera-height", "0.5"]) == 1
+    assert "apply to imported real runs" in capsys.readouterr().err
+    assert main(["replay", str(real_run), "--detector", "maskrcnn"]) == 1
+    assert "needs --weights" in capsys.readouterr().err
+
+
+def test_no_target_is_a_clear_error(short_sim_log: Path, tmp_path: Path) -> None:
+    bag = write_bag(short_sim_log, tmp_path / "bag", storage=StoragePlugin.SQLITE3)
+    run = tmp_path / "untargeted.mcap"
+    assert main(["import", str(bag), "-o", str(run)]) == 0
+    with LogReader(run) as reader, pytest.raises(ReplayError, match="give --target CLASS"):
+        replay_log(reader)
+    with LogReader(run) as reader:
+        result = replay_log(reader, Changes(target="bed", strategy=Strategy.RANDOM))
+    assert isinstance(result.config, RealRunConfig) and result.config.target == "bed"
+
+
+def test_real_run_config_round_trip() -> None:
+    config = RealRunConfig(target="tv", strategy=Strategy.RANDOM, detections=DetectionSource.MASKRCNN,
+                           weights="/w.pt", weights_sha256="ab" * 32, camera_height_m=0.3,
+                           camera_pitch_rad=math.radians(10), mount=MountSource.TF,
+                           ground_plane=True, odometry=False)
+    assert RealRunConfig.from_json(config.to_json(), "test") == config
+    with pytest.raises(ReplayError, match=r"test: not a real-run configuration: .*unknown fields"):
+        RealRunConfig.from_json('{"target": "tv", "bogus": 1}', "test")
+    with pytest.raises(ReplayError, match="needs a navigation target"):
+        RealRunConfig(target="")
