@@ -17,7 +17,7 @@ from recorders.sim.episode import EpisodeConfig, target_footprints
 from recorders.sim.errors import SceneError, SimError
 from recorders.sim.metrics import shortest_path_length, spl
 from recorders.sim.reachability import free_space
-from recorders.sim.scene import parse_scene
+from recorders.sim.scene import Scene, parse_scene
 from replay.errors import ReplayError
 from replay.reader import LogReader
 
@@ -50,14 +50,22 @@ class EpisodeMetrics:
                 "decisions": self.decisions, "saved_frames": self.saved_frames}
 
 
+def sim_setup(reader: LogReader, path: Path) -> tuple[EpisodeConfig, Scene]:
+    """The episode configuration and scene a sim log carries as attachments."""
+    config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
+    if config_text is None or scene_text is None:
+        raise ReplayError(f"{path}: needs config.json and scene.toml attachments (a sim log)")
+    try:
+        return (EpisodeConfig.from_json(config_text.decode("utf-8")),
+                parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml")))
+    except (SimError, SceneError) as err:
+        raise ReplayError(f"{path}: {err}") from None
+
+
 def evaluate_episode(path: Path) -> EpisodeMetrics:
     with LogReader(path) as reader:
-        config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
-        if config_text is None or scene_text is None:
-            raise ReplayError(f"{path}: needs config.json and scene.toml attachments (a sim log)")
+        config, scene = sim_setup(reader, path)
         try:
-            config = EpisodeConfig.from_json(config_text.decode("utf-8"))
-            scene = parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml"))
             targets = target_footprints(scene, config.target)
         except (SimError, SceneError) as err:
             raise ReplayError(f"{path}: {err}") from None

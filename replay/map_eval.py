@@ -25,11 +25,9 @@ from objnav.mapping.grid import FREE, OCCUPIED
 from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.slam.geometry import matrix_from_pose
-from recorders.sim.episode import EpisodeConfig
-from recorders.sim.errors import SceneError, SimError
 from recorders.sim.reachability import free_space
-from recorders.sim.scene import parse_scene
 from replay.errors import ReplayError
+from replay.evaluate import sim_setup
 from replay.poses import read_poses
 from replay.reader import LogReader
 
@@ -78,14 +76,7 @@ def _world_from_map(path: Path, anchor: Anchor, start: c.StampedPose) -> npt.NDA
 
 def evaluate_map(path: Path, anchor: Anchor = Anchor.ALIGNED) -> MapMetrics:
     with LogReader(path) as reader:
-        config_text, scene_text = reader.attachment("config.json"), reader.attachment("scene.toml")
-        if config_text is None or scene_text is None:
-            raise ReplayError(f"{path}: needs config.json and scene.toml attachments (a sim log)")
-        try:
-            config = EpisodeConfig.from_json(config_text.decode("utf-8"))
-            scene = parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml"))
-        except (SimError, SceneError) as err:
-            raise ReplayError(f"{path}: {err}") from None
+        config, scene = sim_setup(reader, path)
         grid = None
         for message in reader.messages([Topic.MAP]):
             grid = c.grid_from_msg(message.message)

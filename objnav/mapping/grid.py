@@ -13,33 +13,20 @@ from scipy import ndimage
 
 from objnav.mapping.octree import Leaves
 from objnav.messages.convert import Grid, Pose
+from objnav.planning.grid import SquareGrid
 
 UNKNOWN = -1
 FREE = 0
 OCCUPIED = 100
 
-Cells = npt.NDArray[np.intp]
 
-
-class PassableGrid:
+class PassableGrid(SquareGrid):
     def __init__(self, resolution_m: float = 0.05, size_m: float = 40.0) -> None:
-        self.resolution = resolution_m
-        self.cells = round(size_m / resolution_m)
-        self.origin = -size_m / 2.0  # the map origin sits in the middle
-        self.inflated_m = 0.0
+        super().__init__(resolution_m, size_m)
         self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
         self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
 
     # -- geometry shared with the planner --------------------------------------------------------
-
-    def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[Cells, Cells]:
-        col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
-        row = np.floor((y - self.origin) / self.resolution).astype(np.intp)
-        return row, col
-
-    def centre(self, row: int, col: int) -> tuple[float, float]:
-        return (self.origin + (col + 0.5) * self.resolution,
-                self.origin + (row + 0.5) * self.resolution)
 
     def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
         r0, r1, c0, c1 = window
@@ -135,16 +122,13 @@ def cells_of(grid: Grid) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float6
 
 
 
-class MapGrid:
+class MapGrid(SquareGrid):
     """A /map message as the planner reads it: painted into a square around the map origin, its
     occupied cells already grown by ``inflated_m``. Built the same way live and in replay, from
     the message itself, so that both plan over the same cells."""
 
     def __init__(self, grid: Grid, inflated_m: float, size_m: float = 40.0) -> None:
-        self.resolution = grid.resolution
-        self.cells = round(size_m / grid.resolution)
-        self.origin = -size_m / 2.0
-        self.inflated_m = inflated_m
+        super().__init__(grid.resolution, size_m, inflated_m)
         self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
         # Observed free cells (outside the grown obstacles); neither free nor occupied: unknown.
         self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
@@ -161,15 +145,7 @@ class MapGrid:
             self.occupied_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = values == OCCUPIED
             self.free_cells[r0 + dr0:r0 + dr1, c0 + dc0:c0 + dc1] = values == FREE
 
-    def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[Cells, Cells]:
-        col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
-        row = np.floor((y - self.origin) / self.resolution).astype(np.intp)
-        return row, col
-
     def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
         r0, r1, c0, c1 = window
         return np.asarray(self.occupied_cells[r0:r1, c0:c1])
 
-    def centre(self, row: int, col: int) -> tuple[float, float]:
-        return (self.origin + (col + 0.5) * self.resolution,
-                self.origin + (row + 0.5) * self.resolution)

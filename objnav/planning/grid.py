@@ -24,15 +24,16 @@ class PlanningGrid(Protocol):
     def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]: ...
 
 
-class ObstacleGrid:
-    """Cells that ever held a depth point in the robot's height band (unknown counts as free)."""
+class SquareGrid:
+    """A square of ``cells`` x ``cells`` cells of ``resolution`` m around the frame's origin,
+    row = y, column = x; what the planner's, the map's and the policies' grids share."""
 
-    def __init__(self, resolution: float = 0.05, size_m: float = 40.0) -> None:
+    def __init__(self, resolution: float = 0.05, size_m: float = 40.0,
+                 inflated_m: float = 0.0) -> None:
         self.resolution = resolution
         self.cells = round(size_m / resolution)
-        self.origin = -size_m / 2.0  # the odometry origin sits in the middle
-        self.inflated_m = 0.0
-        self.hits = np.zeros((self.cells, self.cells), dtype=np.uint16)
+        self.origin = -size_m / 2.0  # the frame's origin sits in the middle
+        self.inflated_m = inflated_m
 
     def index(self, x: Points, y: Points) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
         col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
@@ -42,6 +43,14 @@ class ObstacleGrid:
     def centre(self, row: int, col: int) -> tuple[float, float]:
         return (self.origin + (col + 0.5) * self.resolution,
                 self.origin + (row + 0.5) * self.resolution)
+
+
+class ObstacleGrid(SquareGrid):
+    """Cells that ever held a depth point in the robot's height band (unknown counts as free)."""
+
+    def __init__(self, resolution: float = 0.05, size_m: float = 40.0) -> None:
+        super().__init__(resolution, size_m)
+        self.hits = np.zeros((self.cells, self.cells), dtype=np.uint16)
 
     def add(self, points: Points) -> None:
         """Add (N, 2) obstacle points (x, y in the odometry frame)."""
