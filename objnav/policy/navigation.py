@@ -19,7 +19,9 @@ BLOCKED_NS = 2_000_000_000
 BACK_OFF_NS = 1_000_000_000
 BACK_OFF_TURN = 0.5  # rad/s while backing off
 # A remembered target closer than this, yet not in view: turn round to find it.
-TARGET_HERE_M = 0.7
+TARGET_HERE_M = 1.0
+# The target in view nearer than this (depth): steer straight at it.
+APPROACH_M = 0.7
 # Paths keep at least this much further from obstacles than the robot's radius; beyond it the
 # planner's speed field keeps them in the middle of what is free (a door 0.9 m wide leaves a
 # robot of 0.18 m radius 0.27 m on either side, which a map grown from drifting odometry
@@ -140,11 +142,15 @@ class TargetStep:
 
 
 class TargetRule:
-    """The target in view → go to it (along the planned path while it is far, straight at it
-    when close); seen before and out of view now → keep going to where it was seen; there and
-    still not in view → turn round to find it."""
+    """The target in view → go to it (along the planned path to the reachable cell nearest it
+    while it is more than APPROACH_M away, straight at it then); seen before and out of view now
+    → keep going to where it was seen; there and still not in view → turn round to find it.
 
-    def __init__(self, config: PolicyConfig, navigator: Navigator, arrive_m: float = 0.9) -> None:
+    The path leads round what stands beside the target (the chair at the table): steering
+    straight at a target a metre off often leaves the robot pressed against such a thing just
+    outside the success radius."""
+
+    def __init__(self, config: PolicyConfig, navigator: Navigator, arrive_m: float = 0.5) -> None:
         self.config = config
         self.navigator = navigator
         self.arrive_m = arrive_m
@@ -164,7 +170,8 @@ class TargetRule:
             reason = "target in view" if target is not None else "target remembered"
         if target is not None:
             instance = int(target.instance_id) if target.instance_id.isdigit() else -1
-            if remembered is not None and target.position is not None and target.position[2] > 1.0:
+            far = target.position is not None and target.position[2] > APPROACH_M
+            if remembered is not None and far:
                 velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
                                                    self.arrive_m)
             else:

@@ -2,7 +2,9 @@
 travel time to the zone within reach of the target instances (fast marching, slower near
 obstacles so that the path keeps clear of corners), drives down it to the nearest instance and
 turns to face it. Its knowledge (``PolicyConfig.ground_truth``) is in the scene's frame; the
-robot's pose is the map frame's, whose origin is the start pose."""
+robot's pose is the odometry's (or the map's), whose origin is the start pose. Knowing the scene,
+it also keeps that pose from drifting: each frame's depth points are fitted to the scene's walls
+and furniture (``SceneLocaliser``)."""
 
 from __future__ import annotations
 
@@ -151,8 +153,8 @@ class OracleSearch:
                 break
         if not zone.any():
             return np.full(truth.free.shape, np.inf), zone
-        # Slow near obstacles, much slower very near: the path takes the middle of corridors
-        # and doors, a little longer than the geodesic, and the drifting pose stays off walls.
+        # Slower near obstacles: the path keeps to the middle of doors, a little longer than
+        # the geodesic.
         speed = np.clip(clearance / CLEARANCE_M, 0.05, 1.0)
         phi = np.ma.MaskedArray(np.where(zone, -1.0, 1.0), mask=~passable)
         try:

@@ -66,3 +66,32 @@ def test_within_reach_it_turns_to_face_the_target() -> None:
     assert first.plan is not None
     facing = policy.act(observe(0.1, 0.0, 0.0, 0.0))
     assert facing.velocity == c.Velocity()
+
+
+def test_depth_points_fitted_to_the_scene_undo_odometry_drift() -> None:
+    from objnav.policy.oracle import SceneLocaliser
+
+    res = 0.05
+    obstacles = np.zeros((100, 100), dtype=bool)  # a 5 m x 5 m room, walls 0.1 m thick
+    obstacles[:2, :] = obstacles[-2:, :] = obstacles[:, :2] = obstacles[:, -2:] = True
+    obstacles[40:60, 60:70] = True  # and a cupboard, so that no direction is unconstrained
+    truth = GroundTruth(start=(0.0, 0.0, 0.0), free=~obstacles, origin=(0.0, 0.0), resolution=res,
+                        targets=(), success_radius_m=1.0, obstacles=obstacles)
+    rows, cols = np.nonzero(obstacles)
+    surface = np.column_stack([(cols + 0.5) * res, (rows + 0.5) * res])
+    true_pose = (2.0, 2.5, 0.0)
+    believed = (2.12, 2.41, 0.04)  # where the drifting odometry puts the robot
+    cos, sin = math.cos(believed[2] - true_pose[2]), math.sin(believed[2] - true_pose[2])
+    # The same points as the robot sees them, placed through the believed pose.
+    relative = surface - true_pose[:2]
+    seen = np.column_stack([believed[0] + cos * relative[:, 0] - sin * relative[:, 1],
+                            believed[1] + sin * relative[:, 0] + cos * relative[:, 1]])
+    localiser = SceneLocaliser(truth)
+    for _ in range(30):
+        c = localiser.correction
+        placed = np.column_stack([c[0, 0] * seen[:, 0] + c[0, 1] * seen[:, 1] + c[0, 2],
+                                  c[1, 0] * seen[:, 0] + c[1, 1] * seen[:, 1] + c[1, 2]])
+        localiser.fit(placed, localiser.pose(*believed)[:2])
+    x, y, yaw = localiser.pose(*believed)
+    assert math.hypot(x - true_pose[0], y - true_pose[1]) < 0.03
+    assert abs(yaw - true_pose[2]) < 0.01
