@@ -18,10 +18,10 @@ import numpy as np
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import FastMarchingPlanner, ObstacleGrid, PlanStatus
 from objnav.policy.base import Action, Observation, PolicyConfig, approach, best_of_class, steer
+from objnav.policy.memory import ObjectMemory, Remembered
 from objnav.policy.random_search import RandomSearch
 
 # An object seen again within this distance of a remembered one of its class is the same.
-SAME_OBJECT_M = 0.6
 STUCK_NS = 6_000_000_000
 REPLAN_NS = 500_000_000
 BLOCKED_NS = 2_000_000_000
@@ -34,15 +34,6 @@ class SemanticWeights:
     min_relatedness: float = 0.15  # less related objects are not worth a detour
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     arrive_m: float = 0.9
-
-
-@dataclass
-class Remembered:
-    class_name: str
-    instance_id: int
-    x: float
-    y: float
-    visited: bool = False
 
 
 class _Phase(Enum):
@@ -62,7 +53,8 @@ class SemanticSearch:
         self.config = config
         self.weights = weights or SemanticWeights()
         self._explorer = RandomSearch(config, rng)
-        self._memory: list[Remembered] = []
+        self._objects = ObjectMemory()
+        self._memory = self._objects.objects
         self._phase = _Phase.EXPLORE
         self._goal: Remembered | None = None
         self._goal_score = 0.0
@@ -86,17 +78,7 @@ class SemanticSearch:
     # --- memory -------------------------------------------------------------------------------
 
     def _remember(self, observation: Observation) -> None:
-        for detection, where in zip(observation.detections, observation.positions, strict=False):
-            if where is None:
-                continue
-            instance = int(detection.instance_id) if detection.instance_id.isdigit() else -1
-            known = next((m for m in self._memory if m.class_name == detection.class_name and (
-                (instance >= 0 and m.instance_id == instance)
-                or math.hypot(m.x - where[0], m.y - where[1]) < SAME_OBJECT_M)), None)
-            if known is None:
-                self._memory.append(Remembered(detection.class_name, instance, *where))
-            else:  # running average: estimates from nearer views refine it
-                known.x, known.y = (known.x + where[0]) / 2, (known.y + where[1]) / 2
+        self._objects.remember(observation)
 
     def _relatedness(self, name: str) -> float:
         model = self.config.model
