@@ -18,6 +18,7 @@ from objnav.policy import Strategy
 from replay.errors import ReplayError
 
 if TYPE_CHECKING:
+    from recorders.sim.episode import EpisodeConfig
     from recorders.sim.scene import Scene
 
 # Table 2 of the paper: (strategy, target) -> (mean time s or None for timeout, distance m, success)
@@ -102,6 +103,9 @@ class NavBenchConfig:
     workers: int = 1
     max_time_s: float = 300.0
     scenes: tuple[BenchScene, ...] = (BenchScene(DEFAULT_SCENE, DEFAULT_SCENE),)
+    # Evaluate the episodes whose log in out_dir is whole and was recorded with the same
+    # configuration instead of running them again (an interrupted benchmark goes on).
+    resume: bool = False
 
     def __post_init__(self) -> None:
         unknown = [s for s in self.strategies if s not in STRATEGIES]
@@ -119,6 +123,7 @@ class NavBenchResult:
     # (scene, target) pairs left out because the scene has no such target.
     skipped: list[tuple[str, str]] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
+    resumed: int = 0  # episodes evaluated from the logs already there
 
 
 def parse_list(text: str, what: str) -> tuple[str, ...]:
@@ -170,22 +175,52 @@ def _targets_in(scene: BenchScene) -> set[str]:
         raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
+def episode_config(trial: Trial) -> EpisodeConfig:
+    from recorders.sim.episode import EpisodeConfig
+
+    return EpisodeConfig(scene=trial.scene, target=trial.target,
+                         strategy=Strategy(trial.strategy), seed=trial.seed,
+                         max_time_s=trial.max_time_s)
+
+
 def run_trial(trial: Trial) -> TrialResult:
     """Record and evaluate one episode (in a worker process)."""
     from recorders.mcap import LogWriter
-    from recorders.sim.episode import EpisodeConfig, run_episode
+    from recorders.sim.episode import run_episode
+
+    with LogWriter(trial.log, overwrite=True) as writer:
+        episode = run_episode(episode_config(trial), writer)
+    track = [(x, y) for _, x, y in episode.trajectory]
+    return _evaluated(trial, track)
+
+
+def _evaluated(trial: Trial, track: Sequence[tuple[float, float]]) -> TrialResult:
     from replay.evaluate import evaluate_episode
 
-    config = EpisodeConfig(scene=trial.scene, target=trial.target,
-                           strategy=Strategy(trial.strategy), seed=trial.seed,
-                           max_time_s=trial.max_time_s)
-    with LogWriter(trial.log, overwrite=True) as writer:
-        episode = run_episode(config, writer)
     m = evaluate_episode(Path(trial.log))
-    path = tuple((round(x, 3), round(y, 3)) for _, x, y in episode.trajectory[::TRAJECTORY_STRIDE])
+    path = tuple((round(x, 3), round(y, 3)) for x, y in track[::TRAJECTORY_STRIDE])
     return TrialResult(trial, m.success, m.time_s, m.path_length_m, m.spl, m.soft_spl,
                        m.shortest_path_m, m.distance_to_goal_m, m.cause, m.target_seen,
                        m.decisions, m.saved_frames, path)
+
+
+def recorded(trial: Trial) -> TrialResult | None:
+    """The trial evaluated from its log, when the log is whole and was recorded with the
+    trial's configuration; None when it has to run (again)."""
+    from replay.evaluate import ground_truth_track, sim_setup
+    from replay.reader import LogReader
+
+    if not Path(trial.log).is_file():
+        return None
+    try:
+        with LogReader(trial.log, quiet=True) as reader:
+            whole = not reader.warnings
+            config, _ = sim_setup(reader, Path(trial.log))
+        if not whole or config.to_json() != episode_config(trial).to_json():
+            return None
+        return _evaluated(trial, ground_truth_track(Path(trial.log)))
+    except ReplayError:
+        return None
 
 
 def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, str]]]:
@@ -210,7 +245,16 @@ def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, st
 def run_nav_bench(config: NavBenchConfig,
                   progress: Callable[[int], None] | None = None) -> NavBenchResult:
     config.out_dir.mkdir(parents=True, exist_ok=True)
-    jobs, skipped = plan_trials(config)
+    planned, skipped = plan_trials(config)
+    done: dict[int, TrialResult] = {}
+    if config.resume:
+        for index, job in enumerate(planned):
+            result = recorded(job)
+            if result is not None:
+                done[index] = result
+                if progress:
+                    progress(1)
+    jobs = [job for index, job in enumerate(planned) if index not in done]
     results: list[TrialResult] = []
     if config.workers <= 1 or len(jobs) <= 1:
         for job in jobs:
@@ -223,8 +267,10 @@ def run_nav_bench(config: NavBenchConfig,
                 results.append(result)
                 if progress:
                     progress(1)
-    outcome = NavBenchResult(results, skipped)
-    outcome.figures = write_figures(results, config.out_dir)
+    fresh = iter(results)
+    ordered = [done[index] if index in done else next(fresh) for index in range(len(planned))]
+    outcome = NavBenchResult(ordered, skipped, resumed=len(done))
+    outcome.figures = write_figures(ordered, config.out_dir)
     return outcome
 
 

@@ -62,6 +62,13 @@ def sim_setup(reader: LogReader, path: Path) -> tuple[EpisodeConfig, Scene]:
         raise ReplayError(f"{path}: {err}") from None
 
 
+def ground_truth_track(path: Path) -> list[tuple[float, float]]:
+    """Where the robot was (x, y in the scene), from the log's ground-truth poses."""
+    with LogReader(path) as reader:
+        return [c.pose_stamped_from_msg(m.message).pose.position[:2]
+                for m in reader.messages([Topic.GROUND_TRUTH_POSE])]
+
+
 def evaluate_episode(path: Path) -> EpisodeMetrics:
     with LogReader(path) as reader:
         config, scene = sim_setup(reader, path)

@@ -87,6 +87,9 @@ def register(commands: Any) -> None:
     nav.add_argument("--parquet", type=Path, default=None, metavar="FILE",
                      help="the same rows as Parquet")
     nav.add_argument("--force", action="store_true", help="overwrite --csv / --parquet files")
+    nav.add_argument("--resume", action="store_true",
+                     help="evaluate the episodes whose log in --out-dir is whole and was "
+                          "recorded with the same configuration instead of running them again")
     nav.set_defaults(run=run_nav)
 
 
@@ -147,7 +150,7 @@ def run_nav(args: argparse.Namespace) -> int:
         strategies=parse_list(args.strategies, "--strategies"),
         targets=parse_list(args.targets, "--targets"), trials=args.trials,
         out_dir=args.out_dir, workers=args.workers, max_time_s=args.max_time,
-        scenes=parse_scenes(args.scenes))
+        scenes=parse_scenes(args.scenes), resume=args.resume)
     for path in (args.csv, args.parquet):
         if path is not None:  # before hours of episodes, not after
             check_output(path, overwrite=args.force)
@@ -156,6 +159,10 @@ def run_nav(args: argparse.Namespace) -> int:
         print(f"{scene}: no {target}, left out")
     with tqdm(total=len(jobs), unit="episode", leave=False, disable=None) as bar:
         outcome = run_nav_bench(config, bar.update)
+    if outcome.resumed:
+        print(f"{outcome.resumed} of {len(jobs)} episodes evaluated from their logs in "
+              f"{args.out_dir} (--resume)")
+        print()
     print(table(outcome.results, args.max_time))
     print()
     print(summary(outcome.results))

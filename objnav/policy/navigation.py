@@ -22,6 +22,14 @@ BACK_OFF_TURN = 0.5  # rad/s while backing off
 TARGET_HERE_M = 1.0
 # The target in view nearer than this (depth): steer straight at it.
 APPROACH_M = 0.7
+# A plan this short (m) has the robot in its goal zone (or at the cell nearest the goal).
+AT_ZONE_M = 0.15
+# The target in view nearer than this (depth) is approached by sight when the map offers no
+# nearer cell or only a detour.
+CREEP_M = 1.6
+CREEP_NS = 20_000_000_000
+# Not moved for this long, whatever the commands (turning to and fro in a doorway): back off.
+WEDGED_NS = 10_000_000_000
 # Paths keep at least this much further from obstacles than the robot's radius; beyond it the
 # planner's speed field keeps them in the middle of what is free (a door 0.9 m wide leaves a
 # robot of 0.18 m radius 0.27 m on either side, which a map grown from drifting odometry
@@ -60,6 +68,7 @@ class Navigator:
         self.planner = FastMarchingPlanner(self.depth_map, config.robot_radius_m + CLEARANCE_M,
                                            clearance_m=0.6)
         self.status = PlanStatus.OK  # of the latest plan
+        self.cost = math.inf  # of the latest plan: its travel (m) to the goal zone
         self.path: tuple[tuple[float, float], ...] | None = None  # planned at this step
         self._waypoint: tuple[float, float] | None = None
         self._planned_at = 0
@@ -67,6 +76,7 @@ class Navigator:
         self._moving_since: tuple[int, float, float] | None = None
         self._backing_until: int | None = None
         self._back_offs = 0
+        self._still_since: tuple[int, float, float] | None = None
 
     def observe(self, observation: Observation) -> None:
         self.path = None
@@ -93,7 +103,7 @@ class Navigator:
                or self._planned_for != (x, y))
         if due:
             plan = self.planner.plan((ox, oy), (x, y), radius_m)
-            self.status = plan.status
+            self.status, self.cost = plan.status, plan.cost
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
             self.path = plan.path if reachable else None
@@ -115,6 +125,14 @@ class Navigator:
                 return Velocity(-0.15, turn)
             self._backing_until = None
             self._waypoint = None  # replan from where the robot ended up
+        if self._still_since is None or math.hypot(x - self._still_since[1],
+                                                   y - self._still_since[2]) > 0.05:
+            self._still_since = (observation.stamp_ns, x, y)
+        elif observation.stamp_ns - self._still_since[0] > WEDGED_NS:
+            self._still_since = None
+            self._backing_until = observation.stamp_ns + BACK_OFF_NS
+            self._back_offs += 1
+            return Velocity(-0.15, turn)
         if velocity.linear <= 0:
             self._moving_since = None
             return velocity
@@ -148,13 +166,39 @@ class TargetRule:
 
     The path leads round what stands beside the target (the chair at the table): steering
     straight at a target a metre off often leaves the robot pressed against such a thing just
-    outside the success radius."""
+    outside the success radius. But when the target is within CREEP_M and the map offers no
+    nearer cell, or only one round a detour (a map grown from depth closes the gap between a
+    desk and its chair, and the detour leads out of the room), the last metre is driven by what
+    the camera sees, for at most CREEP_NS at a time."""
 
     def __init__(self, config: PolicyConfig, navigator: Navigator, arrive_m: float = 0.5) -> None:
         self.config = config
         self.navigator = navigator
         self.arrive_m = arrive_m
         self.engaged = False
+        self._creep_since: int | None = None
+        self._no_creep_until = 0
+
+    @property
+    def creeping(self) -> bool:
+        return self._creep_since is not None
+
+    def _near_but_not_on_the_map(self, observation: Observation, distance: float) -> bool:
+        """The target is ``distance`` away and the latest plan to it ends where the robot is,
+        or makes a detour: creep by sight (from now, unless a creep just timed out)."""
+        if self._creep_since is not None:
+            if observation.stamp_ns - self._creep_since <= CREEP_NS:
+                return True
+            self._creep_since = None  # it did not get there: follow the map for a while
+            self._no_creep_until = observation.stamp_ns + 2 * CREEP_NS
+        if observation.stamp_ns < self._no_creep_until or distance >= CREEP_M:
+            return False
+        navigator = self.navigator
+        if navigator.status is PlanStatus.UNREACHABLE or not (
+                navigator.cost < AT_ZONE_M or navigator.cost > 2 * distance + 1.0):
+            return False
+        self._creep_since = observation.stamp_ns
+        return True
 
     def act(self, observation: Observation, memory: ObjectMemory) -> TargetStep | None:
         """The step toward the target, or None while it has never been seen."""
@@ -170,15 +214,18 @@ class TargetRule:
             reason = "target in view" if target is not None else "target remembered"
         if target is not None:
             instance = int(target.instance_id) if target.instance_id.isdigit() else -1
-            far = target.position is not None and target.position[2] > APPROACH_M
-            if remembered is not None and far:
+            depth = target.position[2] if target.position is not None else math.inf
+            far = depth > APPROACH_M
+            if remembered is not None and far and not self._near_but_not_on_the_map(
+                    observation, depth):
                 velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
                                                    self.arrive_m)
             else:
                 velocity = approach(target, observation, config)
             return TargetStep(velocity, instance, reason)
         assert remembered is not None
-        if distance_to(observation, remembered.x, remembered.y) < TARGET_HERE_M:
+        distance = distance_to(observation, remembered.x, remembered.y)
+        if distance < TARGET_HERE_M or self._near_but_not_on_the_map(observation, distance):
             bearing = bearing_to(observation, remembered.x, remembered.y)
             turn = bearing if abs(bearing) > 0.15 else 1.0  # faced it and it is not there: look
             velocity = Velocity(0.0, math.copysign(config.max_angular_rps * 0.6, turn))

@@ -4,6 +4,7 @@ as CSV and Parquet, the trajectory pictures, and the command line's checks."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -120,3 +121,25 @@ def test_the_command_runs_a_tiny_protocol(tmp_path: Path, capsys: pytest.Capture
     assert code == 0
     assert "| oracle | cup | 1 |" in out and "trajectories:" in out
     assert (tmp_path / "rows.csv").read_text().startswith("scene,strategy,target,trial")
+
+
+def test_resume_evaluates_whole_logs_and_reruns_the_rest(
+        bench: tuple[NavBenchConfig, NavBenchResult]) -> None:
+    config, outcome = bench
+    first = {r.trial.log: r.row() for r in outcome.results}
+    logs = sorted(first)
+    truncated = Path(logs[0])
+    original = truncated.read_bytes()
+    truncated.write_bytes(original[: len(original) // 2])  # an episode cut off mid-run
+    try:
+        again = run_nav_bench(dataclasses.replace(config, resume=True, workers=1))
+        assert again.resumed == len(logs) - 1
+        assert [r.trial.log for r in again.results] == [r.trial.log for r in outcome.results]
+        assert {r.trial.log: r.row() for r in again.results} == first  # the same numbers
+        assert all(r.trajectory for r in again.results)
+        other = dataclasses.replace(config, resume=True, max_time_s=20.0, workers=1,
+                                    strategies=("oracle",))
+        assert run_nav_bench(other).resumed == 0  # recorded with another configuration
+    finally:
+        if truncated.read_bytes() != original:
+            truncated.write_bytes(original)

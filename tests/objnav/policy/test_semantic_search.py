@@ -58,7 +58,10 @@ def test_arrival_turns_around_then_moves_on() -> None:
 def test_switches_when_a_much_better_object_appears() -> None:
     p = policy()
     first = p.act(observe(0, 0, 0, 0, [("mouse", 1, (3.0, 0.0))]))
-    assert first.decision is None or first.decision.mode is c.DecisionMode.RANDOM  # mouse: 0.096
+    # mouse: 0.096, not worth a detour: nothing related, so the random moves start (with a turn)
+    assert first.decision is not None
+    assert first.decision.mode in (c.DecisionMode.RANDOM, c.DecisionMode.LOOK_AROUND)
+    assert first.decision.chosen_class == ""
     second = p.act(observe(0.1, 0, 0, 0, [("chair", 4, (3.0, 0.0))]))
     assert second.decision is not None and second.decision.chosen_class == "chair"
     third = p.act(observe(0.2, 0.1, 0, 0, [("book", 5, (3.0, 1.0))]))

@@ -1,0 +1,226 @@
+"""The decision node's random move on the map: when nothing related is in view, drive to a
+place drawn at random among those the map shows free and reachable, away from where the robot
+has already been.
+
+The paper's robot "moves randomly" when it sees nothing related. Turning to a random heading and
+driving a random distance (objnav.policy.random_search, the Random Search baseline) mostly keeps
+a robot inside the room it is in: a doorway is a narrow slice of the headings. Drawing the goal
+from the free cells of the map instead, each weighted by how far it lies from the robot's trail,
+gives the doorways and the far ends of corridors their share, and keeps the robot from searching
+the same floor twice. There is no prior in it: which object might be where plays no part. The
+first move of an episode is a full turn on the spot, so that the first draw is made on a map of
+the whole surroundings.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from scipy import ndimage
+
+from objnav.mapping.grid import MapGrid
+from objnav.messages.convert import Velocity
+from objnav.planning import PlanStatus
+from objnav.policy.base import Observation, PolicyConfig
+from objnav.policy.exploration import FrontierGrid, known_window, travel_field
+from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, wrap
+from objnav.policy.random_search import RandomSearch
+
+STUCK_NS = 6_000_000_000
+UNREACHABLE_PLANS = 3
+# Goals given up (no progress, no path) rule out the cells near them for this long.
+GIVEN_UP_NS = 60_000_000_000
+
+
+@dataclass(frozen=True)
+class RandomMoveWeights:
+    min_m: float = 2.0  # goals nearer than this (travel) are not drawn
+    max_m: float = 10.0  # nor farther than this
+    # Cells nearer than this to the robot's trail are never drawn; beyond it a cell's chance
+    # grows with a power of its distance from the trail.
+    trail_m: float = 1.0
+    trail_power: float = 3.0
+    # Cells within unknown_m of unseen space are this many times as likely (past them lies
+    # what the robot has not seen; a cell in the middle of a searched room shows nothing new).
+    unknown_m: float = 1.0
+    unknown_gain: float = 4.0
+    arrive_m: float = 0.5
+    look_first: bool = True  # a full turn before the first draw
+    # A full turn at each goal reached: the camera sees 60 degrees, and a doorway beside the
+    # way there stays off the map until the robot looks at it.
+    look_on_arrival: bool = True
+    given_up_m: float = 1.0
+
+
+class MoveKind(Enum):
+    LOOK = "look"
+    GOAL = "goal"
+    HEADING = "heading"  # the plain random move, when the map offers nowhere to go
+
+
+@dataclass(frozen=True)
+class Move:
+    """What a new random move is: published by the strategy as its decision."""
+
+    kind: MoveKind
+    reason: str
+    goal: tuple[float, float] | None = None
+
+
+class RandomMoves:
+    """Random moves driven by ``navigator`` (which the owner keeps observing every step)."""
+
+    def __init__(self, config: PolicyConfig, rng: np.random.Generator, navigator: Navigator,
+                 weights: RandomMoveWeights | None = None) -> None:
+        self.config = config
+        self.weights = weights or RandomMoveWeights()
+        self._rng = rng
+        self._navigator = navigator
+        self._headings = RandomSearch(config, rng)
+        self._trail: list[tuple[float, float]] = []
+        self._kind: MoveKind | None = None
+        self._goal: tuple[float, float] | None = None
+        self._progress: tuple[int, float] | None = None
+        self._unreachable = 0
+        self._turned = 0.0
+        self._last_yaw: float | None = None
+        self._looked = not self.weights.look_first
+        self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
+        self._failures = 0  # goals given up in a row
+
+    @property
+    def goal(self) -> tuple[float, float] | None:
+        return self._goal
+
+    def note_position(self, observation: Observation) -> None:
+        """Every step, moving randomly or not: the trail the draws keep away from."""
+        x, y = observation.odom.pose.position[:2]
+        if not self._trail or math.hypot(x - self._trail[-1][0], y - self._trail[-1][1]) > 0.25:
+            self._trail.append((x, y))
+
+    def interrupt(self) -> None:
+        """Another rule drove the robot: the next call starts a new move."""
+        self._kind, self._goal = None, None
+
+    def act(self, observation: Observation) -> tuple[Velocity, Move | None]:
+        """The step of the current random move, and the new move when one starts here."""
+        move = None
+        if self._kind is None or self._done(observation):
+            move = self._new_move(observation)
+        if self._kind is MoveKind.LOOK:
+            return Velocity(0.0, self.config.max_angular_rps * 0.7), move
+        if self._kind is MoveKind.GOAL:
+            return self._act_on_goal(observation), move
+        action = self._headings.act(observation)
+        if move is None and action.decision is not None:
+            # A heading move ended: the map may show somewhere new by now.
+            drawn = self._goal_from_map(observation)
+            if drawn is not None:
+                move = self._go_to(*drawn)
+                return self._act_on_goal(observation), move
+            move = Move(MoveKind.HEADING, action.decision.reason)
+        return action.velocity, move
+
+    def _act_on_goal(self, observation: Observation) -> Velocity:
+        assert self._goal is not None
+        return self._navigator.drive_to(observation, *self._goal, self.weights.arrive_m * 0.8)
+
+    def _done(self, observation: Observation) -> bool:
+        if self._kind is MoveKind.LOOK:
+            yaw = observation.odom.pose.yaw
+            if self._last_yaw is not None:
+                self._turned += abs(wrap(yaw - self._last_yaw))
+            self._last_yaw = yaw
+            return self._turned >= 2 * math.pi - 0.3
+        if self._kind is MoveKind.HEADING:
+            return False  # ends with the heading move (see act)
+        assert self._goal is not None
+        distance = distance_to(observation, *self._goal)
+        if self._navigator.status is PlanStatus.UNREACHABLE:
+            self._unreachable += 1
+            self._navigator.status = PlanStatus.OK  # counted once per plan
+        if self._progress is None or distance < self._progress[1] - 0.2:
+            self._progress = (observation.stamp_ns, distance)
+        stuck = observation.stamp_ns - self._progress[0] > STUCK_NS
+        return (distance < self.weights.arrive_m or stuck
+                or self._unreachable >= UNREACHABLE_PLANS)
+
+    def _new_move(self, observation: Observation) -> Move:
+        self._progress, self._unreachable = None, 0
+        arrived = False
+        if self._kind is MoveKind.GOAL and self._goal is not None:
+            arrived = distance_to(observation, *self._goal) < self.weights.arrive_m
+            self._failures = 0 if arrived else self._failures + 1
+            if not arrived:
+                self._given_up.append((observation.stamp_ns, *self._goal))
+        if not self._looked or (arrived and self.weights.look_on_arrival):
+            why = "looking around first" if not self._looked else "there: looking around"
+            self._looked = True
+            self._kind, self._goal, self._turned, self._last_yaw = MoveKind.LOOK, None, 0.0, None
+            return Move(MoveKind.LOOK, why)
+        # Two goals given up in a row: the map is wrong here (odometry drift closes a doorway
+        # or opens a wall); a move by what the camera sees gets the robot out.
+        drawn = self._goal_from_map(observation) if self._failures < 2 else None
+        if drawn is None:
+            why = "the map shows nowhere new" if self._failures < 2 else "two goals given up"
+            self._kind, self._goal, self._failures = MoveKind.HEADING, None, 0
+            self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
+            return Move(MoveKind.HEADING, f"{why}: random heading")
+        return self._go_to(*drawn)
+
+    def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
+        self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
+        return Move(MoveKind.GOAL, f"random move to {goal[0]:.1f}, {goal[1]:.1f} ({travel:.1f} m "
+                                   f"away, {apart:.1f} m from where the robot has been)", goal)
+
+    def _goal_from_map(self, observation: Observation
+                       ) -> tuple[tuple[float, float], float, float] | None:
+        """A free, reachable cell drawn with weight (distance from the trail - trail_m) **
+        trail_power (times unknown_gain near unseen space), and its travel distance and distance
+        from the trail; None when there is none."""
+        w = self.weights
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        window = known_window(grid, margin_cells=round(w.unknown_m / grid.resolution) + 1)
+        if window is None:
+            return None
+        x, y = observation.odom.pose.position[:2]
+        travel = travel_field(grid, (x, y), window, self.config.robot_radius_m + 0.05, CLEARANCE_M)
+        r0, r1, c0, c1 = window
+        free = grid.free_cells[r0:r1, c0:c1]
+        ok = free & np.isfinite(travel.distance) & (travel.distance >= w.min_m) & (
+            travel.distance <= w.max_m)
+        if not ok.any():
+            return None
+        res, origin = grid.resolution, grid.origin
+        trail = np.ones(free.shape, dtype=bool)
+        for tx, ty in self._trail or [(x, y)]:
+            row = math.floor((ty - origin) / res) - r0
+            col = math.floor((tx - origin) / res) - c0
+            if 0 <= row < r1 - r0 and 0 <= col < c1 - c0:
+                trail[row, col] = False
+        apart = (ndimage.distance_transform_edt(trail) * res if not trail.all()
+                 else np.full(free.shape, np.inf))
+        ys = origin + (np.arange(r0, r1) + 0.5) * res
+        xs = origin + (np.arange(c0, c1) + 0.5) * res
+        for when, gx, gy in self._given_up:
+            if observation.stamp_ns - when < GIVEN_UP_NS:
+                near = (np.abs(ys - gy) <= w.given_up_m)[:, None] & (
+                    np.abs(xs - gx) <= w.given_up_m)[None, :]
+                ok &= ~near
+        weight = np.where(ok & (apart > w.trail_m), np.minimum(apart, w.max_m) - w.trail_m,
+                          0.0) ** w.trail_power
+        unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
+        if unknown.any():
+            weight *= np.where(ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m,
+                               w.unknown_gain, 1.0)
+        total = float(weight.sum())
+        if total <= 0:
+            return None
+        flat = int(self._rng.choice(weight.size, p=(weight / total).ravel()))
+        row, col = divmod(flat, c1 - c0)
+        goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
+        return goal, float(travel.distance[row, col]), float(apart[row, col])

@@ -1,0 +1,102 @@
+"""The decision node's random move: a turn first, then goals drawn from the map's free space,
+away from the trail, toward unseen space, never where a goal was given up."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from objnav.mapping.grid import MapGrid
+from objnav.messages import convert as c
+from objnav.policy import PolicyConfig, Strategy, make_policy
+from objnav.policy.navigation import Navigator
+from objnav.policy.random_move import MoveKind, RandomMoves
+from objnav.semantic.paper import load_model
+from tests.objnav.policy.observations import drive, map_grid, observe, room
+
+CONFIG = PolicyConfig(target="cup")
+
+
+def box(unknown_beyond: float | None = None) -> MapGrid:
+    """A 6 m x 4 m room, its corner at (-1, -2)."""
+    return map_grid(room(6.0, 4.0, unknown_beyond=unknown_beyond), -1.0, -2.0)
+
+
+def mover(seed: int) -> tuple[RandomMoves, Navigator]:
+    navigator = Navigator(CONFIG)
+    return RandomMoves(CONFIG, np.random.default_rng(seed), navigator), navigator
+
+
+def first_goal(grid: MapGrid, seed: int, trail: list[tuple[float, float]] | None = None
+               ) -> tuple[float, float]:
+    moves, navigator = mover(seed)
+    t = 0.0
+    for x, y in trail or [(0.0, 0.0)]:
+        o = observe(t, x, y, 0.0, grid=grid)
+        navigator.observe(o)
+        moves.note_position(o)
+        t += 0.1
+    velocity, move = moves.act(observe(t, x, y, 0.0, grid=grid))
+    assert move is not None and move.kind is MoveKind.LOOK
+    assert velocity.linear == 0 and velocity.angular > 0
+    yaw = 0.0
+    while move is None or move.kind is MoveKind.LOOK:
+        t, yaw = t + 0.1, yaw + 0.13
+        o = observe(t, x, y, yaw, grid=grid)
+        navigator.observe(o)
+        _, move = moves.act(o)
+    assert move.kind is MoveKind.GOAL and move.goal is not None
+    return move.goal
+
+
+def test_goals_lie_in_the_free_space_and_away_from_where_the_robot_was() -> None:
+    grid = box()
+    trail = [(x, 0.0) for x in np.arange(-0.5, 4.6, 0.3).tolist()]  # along the middle
+    goals = [first_goal(grid, seed, trail) for seed in range(12)]
+    for gx, gy in goals:
+        row, col = grid.index(np.array([gx]), np.array([gy]))
+        assert grid.free_cells[int(row[0]), int(col[0])]
+        assert min(math.hypot(gx - tx, gy - ty) for tx, ty in trail) > 1.0
+    assert len(set(goals)) > 6  # drawn at random, not chosen
+
+
+def test_goals_prefer_the_edge_of_what_is_seen() -> None:
+    grid = box(unknown_beyond=4.0)  # x > 3 m in the room's frame is unseen
+    goals = [first_goal(grid, seed) for seed in range(30)]
+    near_unknown = sum(gx > 2.0 - 0.05 for gx, _ in goals)  # within 1 m of x = 3
+    assert near_unknown > 0.6 * len(goals)  # a third of the free cells hold most goals
+
+
+def test_a_goal_given_up_rules_out_its_neighbourhood() -> None:
+    grid = box()
+    moves, navigator = mover(3)
+    t, move = 0.0, None
+    while move is None or move.kind is not MoveKind.GOAL:  # the look, then a goal
+        o = observe(t, 0.0, 0.0, 0.13 * t * 10, grid=grid)
+        navigator.observe(o)
+        _, move = moves.act(o)
+        t += 0.1
+    given_up, chosen_at = move.goal, t
+    assert given_up is not None
+    while True:  # the robot does not move: after STUCK_NS the goal is given up
+        t += 0.1
+        o = observe(t, 0.0, 0.0, 0.0, grid=grid)
+        navigator.observe(o)
+        _, move = moves.act(o)
+        if move is not None:
+            break
+    assert 5.9 < t - chosen_at < 7.0
+    assert move.kind is MoveKind.GOAL and move.goal is not None
+    assert max(abs(move.goal[0] - given_up[0]), abs(move.goal[1] - given_up[1])) > 1.0
+
+
+def test_the_semantic_node_moves_randomly_when_nothing_related_is_seen() -> None:
+    policy = make_policy(Strategy.SEMANTIC, PolicyConfig(target="cup", model=load_model(
+        "paper-office")), np.random.default_rng(5))
+    decisions = [d for *_, d in drive(policy, box(), 0.0, 0.0, 0.0, 40.0) if d is not None]
+    assert decisions[0].mode is c.DecisionMode.LOOK_AROUND
+    assert "looking around first" in decisions[0].reason
+    moves = [d for d in decisions if d.mode is c.DecisionMode.RANDOM]
+    assert moves and all(d.goal is not None and d.chosen_class == "" for d in moves)
+    assert "random move to" in moves[0].reason
