@@ -283,7 +283,7 @@ def _train_model(corpus: Any, params: Any, name: str, place: str | None,
     return SemanticModel.from_state(
         name, state, params,
         {"sha256": corpus.sha256(), "sentences": len(corpus), "sources": corpus.sources()[:50]},
-        provenance, place or "")
+        provenance, place or "", corpus.place_shares())
 
 
 def run_model_build(args: argparse.Namespace) -> int:
@@ -334,7 +334,7 @@ def run_model_rebuild(args: argparse.Namespace) -> int:
         model = SemanticModel.from_state(
             args.output.stem, state, params,
             {"sha256": corpus.sha256(), "sentences": len(corpus), "base": base.corpus},
-            [*base.provenance, {**entry, "updated": base.name}], base.place_type)
+            [*base.provenance, {**entry, "updated": base.name}], base.place_type, base.rooms)
         print(f"{args.output}: {base.name} updated with {len(corpus)} sentences from "
               f"{len(images)} saved frames, {len(model.classes)} classes "
               f"({len(model.classes) - len(base.classes)} new)")

@@ -4,9 +4,10 @@ objects, with the random fallback replaced by frontier exploration.
 Candidates are the frontiers of the passable grid (the brain's map when it hands the policy
 one, else the map grown from depth, objnav.policy.exploration.DepthMap) and the remembered
 objects related to the target. A frontier is worth ``frontier_base`` plus what the related
-objects seen near it promise (relatedness, discounted by their distance from it), scaled down
-for small frontiers; an object is worth its relatedness; either is discounted by the robot's
-geodesic travel distance to it (fast marching over the map). The best is the goal until one
+objects seen near it promise (relatedness, discounted by their distance from it) plus what the
+room type they suggest promises (the model's room table: which classes a room of each type
+shows, and how often the target), scaled down for small frontiers; an object is worth its
+relatedness; either is discounted by the robot's geodesic travel distance to it (fast marching over the map). The best is the goal until one
 beats it by the switch margin; frontiers are driven to until they are seen past, objects until
 reached (then they and what stands beside them count as visited). The robot looks round once at
 the start, so that the first choice is made on the whole surroundings. The target, seen or
@@ -44,6 +45,9 @@ STUCK_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
 GIVEN_UP_NS = 60_000_000_000
 FRONTIER_CLASS = "frontier"
+# Added to a class's share of a room type's images: a class never seen in a type's training
+# images does not rule the type out.
+ROOM_SMOOTHING = 0.02
 
 
 @dataclass(frozen=True)
@@ -52,6 +56,10 @@ class FrontierWeights:
     frontier_base: float = 0.3  # a frontier with nothing related near it
     near_scale_m: float = 1.5  # a related object d m from a frontier adds relatedness * exp(-d / scale)
     near_max_m: float = 3.0
+    # The room a frontier opens on, told from the objects seen near it by the model's room
+    # table (objnav.semantic.model.SemanticModel.rooms), adds room_weight times how likely the
+    # target is in a room of that type (1 for the likeliest type).
+    room_weight: float = 0.5
     min_relatedness: float = 0.15  # less related objects are not worth a detour
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
@@ -111,6 +119,13 @@ class SemanticFrontierSearch:
         self._unreachable = 0
         self._here = (0.0, 0.0)
         self._sequence = 0
+        # The target's share of images per room type, scaled so that its likeliest type is 1.
+        rooms = config.model.rooms if config.model is not None else {}
+        likeliest = max((shares.get(config.target, 0.0) for shares in rooms.values()), default=0.0)
+        self._rooms = rooms if likeliest > 0 else {}
+        self._target_in_room = {place: shares.get(config.target, 0.0) / likeliest
+                                for place, shares in self._rooms.items()} if likeliest > 0 else {}
+        self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
 
     @property
     def name(self) -> str:
@@ -146,6 +161,7 @@ class SemanticFrontierSearch:
         travel = travel_field(grid, (ox, oy), window, self.config.robot_radius_m + 0.05,
                               CLEARANCE_M)
         related = self._related_objects()
+        self._rooms_near = {}
         scored: list[tuple[float, _Goal, Candidate]] = []
         frontiers = find_frontiers(grid, w.min_frontier_cells, window)
         for index, frontier in enumerate(frontiers):
@@ -190,12 +206,38 @@ class SemanticFrontierSearch:
             value = relatedness * math.exp(-apart / w.near_scale_m) if apart <= w.near_max_m else 0.0
             if value > promise:
                 promise, near = value, memory.class_name
+        room, room_value = self._room_of(frontier.centroid)
         size = min(1.0, math.sqrt(frontier.cells / 20))
-        value = (w.frontier_base + promise) * size
+        value = (w.frontier_base + promise + w.room_weight * room_value) * size
         score = value * math.exp(-distance / w.distance_scale_m)
         label = f"frontier near {near}" if near else FRONTIER_CLASS
+        if room:
+            label += f" ({room}?)"
         goal = _Goal(_Kind.FRONTIER, gx, gy, score, label, blind=travel is None)
         return [(score, goal, Candidate(label, value, score, distance, (gx, gy, 0.0), index))]
+
+    def _room_of(self, where: tuple[float, float]) -> tuple[str, float]:
+        """The likeliest room type round ``where`` given the objects remembered within
+        near_max_m of it (naive Bayes over the model's room table, uniform prior), and the
+        target's expected likelihood there; ("", 0) without a table or objects."""
+        if where in self._rooms_near:
+            return self._rooms_near[where]
+        near = {m.class_name for m in self._memory.objects
+                if math.hypot(m.x - where[0], m.y - where[1]) <= self.weights.near_max_m
+                and m.class_name != self.config.target}
+        result = ("", 0.0)
+        if self._rooms and near:
+            logs = {place: sum(math.log(min(1.0, shares.get(name, 0.0) + ROOM_SMOOTHING))
+                               for name in sorted(near))
+                    for place, shares in self._rooms.items()}
+            top = max(logs.values())
+            weights = {place: math.exp(v - top) for place, v in logs.items()}
+            total = sum(weights.values())
+            likeliest = max(sorted(weights), key=lambda place: weights[place])
+            expected = sum(weights[p] / total * self._target_in_room[p] for p in weights)
+            result = (likeliest, expected)
+        self._rooms_near[where] = result
+        return result
 
     # --- decisions ----------------------------------------------------------------------------
 

@@ -126,6 +126,23 @@ class Corpus:
     def sources(self) -> list[str]:
         return sorted({s.source for s in self.sentences})
 
+    def place_shares(self) -> dict[str, dict[str, float]]:
+        """Per place type, the share of its images in which each class appears (images with
+        no place type left out): what a room of that type holds, as the detections saw it."""
+        images: dict[tuple[str, str], tuple[str, set[str]]] = {}
+        for s in self.sentences:
+            if s.place_type:
+                images.setdefault((s.source, s.image_id), (s.place_type, set()))[1].update(s.words)
+        seen: dict[str, dict[str, int]] = {}
+        counts: dict[str, int] = {}
+        for place, words in images.values():
+            counts[place] = counts.get(place, 0) + 1
+            row = seen.setdefault(place, {})
+            for word in words:
+                row[word] = row.get(word, 0) + 1
+        return {place: {word: round(n / counts[place], 6) for word, n in sorted(row.items())}
+                for place, row in sorted(seen.items())}
+
     # --- Parquet ------------------------------------------------------------------------------
 
     def write_parquet(self, path: Path, *, overwrite: bool = False) -> None:

@@ -80,6 +80,9 @@ class SemanticModel:
     corpus: dict[str, Any] = field(default_factory=dict)
     provenance: list[dict[str, Any]] = field(default_factory=list)
     state: TrainingState | None = None
+    # Per place type (room), the share of its training images showing each class; empty when
+    # the corpus had no place types.
+    rooms: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.classes)
@@ -91,9 +94,10 @@ class SemanticModel:
     @classmethod
     def from_state(cls, name: str, state: TrainingState, params: TrainingParams,
                    corpus: dict[str, Any], provenance: list[dict[str, Any]],
-                   place_type: str = "") -> SemanticModel:
+                   place_type: str = "",
+                   rooms: dict[str, dict[str, float]] | None = None) -> SemanticModel:
         return cls(name, tuple(state.words), matrix_for(state, params.measure), place_type,
-                   params.to_dict(), corpus, provenance, state)
+                   params.to_dict(), corpus, provenance, state, rooms or {})
 
     def index(self, name: str) -> int:
         try:
@@ -135,6 +139,8 @@ class SemanticModel:
             "corpus": self.corpus,
             "provenance": self.provenance,
         }
+        if self.rooms:
+            document["rooms"] = self.rooms
         if self.state is not None:
             document["state"] = {
                 "words": self.state.words,
@@ -175,11 +181,13 @@ class SemanticModel:
                 state = TrainingState(list(raw["words"]), [int(n) for n in raw["counts"]],
                                       np.array(raw["vectors"], dtype=np.float64),
                                       np.array(raw["context"], dtype=np.float64))
+            rooms = {str(place): {str(c): float(v) for c, v in shares.items()}
+                     for place, shares in dict(document.get("rooms", {})).items()}
             return cls(str(document.get("name", origin)), classes,
                        matrix.reshape(len(classes), len(classes)),
                        str(document.get("place_type", "")), dict(document.get("training", {})),
                        dict(document.get("corpus", {})), list(document.get("provenance", [])),
-                       state)
+                       state, rooms)
         except (KeyError, TypeError, ValueError) as err:
             raise SemanticError(f"{origin}: malformed model: {err!r}") from None
 
