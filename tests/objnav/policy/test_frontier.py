@@ -110,3 +110,30 @@ def test_without_a_map_it_explores_on_the_one_grown_from_depth() -> None:
             break
         yaw, t = yaw + action.velocity.angular * 0.1, t + 0.1
     assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER
+
+
+def test_the_room_type_near_a_frontier_counts() -> None:
+    from objnav.semantic.model import SemanticModel
+
+    # Nothing is related to the teddy bear by the matrix; only the room table tells that clocks
+    # stand in bedrooms, where teddy bears are, and ovens in kitchens, where they are not.
+    classes = ("clock", "oven", "teddy bear")
+    model = SemanticModel("rooms", classes, np.zeros((3, 3)), rooms={
+        "bedroom": {"clock": 0.8, "teddy bear": 0.5}, "kitchen": {"oven": 0.9, "clock": 0.1}})
+    grid = map_grid(open_room(), -1.0, 0.0)
+
+    def first_choice(seen: str) -> c.Decision:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="teddy bear", model=model), np.random.default_rng(0))
+        actions, _ = look_round(policy, 1.5, 1.5, grid=grid, seen=[(seen, 4, (5.6, 1.5))])
+        decision = actions[-1].decision
+        assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER
+        assert decision.goal is not None
+        return decision
+
+    bedroom = first_choice("clock")
+    assert bedroom.goal is not None and bedroom.goal.position[0] > 5.0  # the far doorway
+    assert "(bedroom?)" in bedroom.chosen_class
+    kitchen = first_choice("oven")
+    assert kitchen.goal is not None and kitchen.goal.position[0] < 0.5  # the nearer one
+    assert any("(kitchen?)" in cand.class_name for cand in kitchen.candidates)

@@ -59,3 +59,14 @@ def test_parquet_round_trip(tmp_path: Path) -> None:
     bad.write_text("nope")
     with pytest.raises(SemanticError, match="not a Parquet corpus"):
         Corpus.read_parquet(bad)
+
+
+def test_place_shares_count_images_not_sentences() -> None:
+    images = [ImageObjects("s", "1", (("bed", box(0, 0)), ("teddy bear", box(1, 0))), "bedroom"),
+              ImageObjects("s", "2", (("bed", box(0, 0)), ("clock", box(1, 0)),
+                                      ("clock", box(2, 0))), "bedroom"),
+              ImageObjects("s", "3", (("cup", box(0, 0)), ("bowl", box(1, 0))), "kitchen"),
+              TABLE_1]  # no place type: left out
+    shares = Corpus.from_images(images).place_shares()
+    assert shares == {"bedroom": {"bed": 1.0, "clock": 0.5, "teddy bear": 0.5},
+                      "kitchen": {"bowl": 1.0, "cup": 1.0}}

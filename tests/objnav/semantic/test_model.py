@@ -33,10 +33,17 @@ def test_paper_models_load_by_name() -> None:
 def test_save_load_round_trip(tmp_path: Path) -> None:
     params = TrainingParams(epochs=5)
     state = train(synthetic_corpus(40), params)
-    model = SemanticModel.from_state("m", state, params, {"sha256": "x"}, [{"built": "test"}])
+    rooms = {"bedroom": {"bed": 1.0, "teddy bear": 0.5}, "kitchen": {"cup": 0.25}}
+    model = SemanticModel.from_state("m", state, params, {"sha256": "x"}, [{"built": "test"}],
+                                     rooms=rooms)
     path = tmp_path / "m.json"
     model.save(path)
     back = SemanticModel.load(path)
+    assert back.rooms == rooms
+    plain = tmp_path / "plain.json"  # no room table: none written, none read
+    SemanticModel.from_state("m", state, params, {"sha256": "x"}, []).save(plain)
+    assert "rooms" not in json.loads(plain.read_text())
+    assert SemanticModel.load(plain).rooms == {}
     assert back.classes == model.classes
     assert np.allclose(back.matrix, model.matrix, equal_nan=True, atol=1e-6)
     assert back.state is not None and np.array_equal(back.state.vectors, state.vectors)
