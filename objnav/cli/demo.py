@@ -1,5 +1,6 @@
 """`objnav demo`: the main job on the embedded defaults — record a simulated episode in the
-default apartment, then report on it."""
+default apartment, then report on it: its metrics from the log, a verified replay, the log's
+health."""
 
 from __future__ import annotations
 
@@ -19,7 +20,10 @@ def register(commands: Any) -> None:
                     "paper's semantic search with the default model, seed 1), records it into "
                     "OUT_DIR/demo-N.mcap (a new N each time, nothing is "
                     "overwritten), writes the trajectory as OUT_DIR/demo-N.png, and prints the "
-                    "outcome, `objnav info` and `objnav log doctor` of the log.")
+                    "outcome, `objnav info`, the episode's metrics (`objnav eval episode`), a "
+                    "replay of the log verified byte for byte (`objnav replay --verify`) and "
+                    "`objnav log doctor`. Exit 0 when the replay is identical and the log "
+                    "healthy.")
     parser.add_argument("--out-dir", type=Path, default=Path("runs"), metavar="DIR")
     parser.add_argument("--target", default="cup")
     parser.add_argument("--strategy", type=Strategy, choices=list(Strategy),
@@ -42,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     from objnav.cli.sim import record_episode
     from recorders.sim.episode import EpisodeConfig
     from replay.doctor import diagnose
+    from replay.engine import Nodes, check_verifiable, recorded_start, replay_log, verify
+    from replay.evaluate import evaluate_episode
     from replay.reader import LogReader
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
@@ -54,7 +60,21 @@ def run(args: argparse.Namespace) -> int:
     print(f"log: {path}\ntrajectory: {path.with_suffix('.png')}\n")
     with LogReader(path) as reader:
         print("\n".join(info.summary_lines(reader.summary())))
+    metrics = evaluate_episode(path)
+    outcome = "success" if metrics.success else f"failed ({metrics.cause})"
+    print(f"\nmetrics from the log: {outcome}, {metrics.time_s:.1f} s, path "
+          f"{metrics.path_length_m:.2f} m (shortest {metrics.shortest_path_m:.2f} m), SPL "
+          f"{metrics.spl:.3f}, SoftSPL {metrics.soft_spl:.3f}, {metrics.decisions} decisions, "
+          f"{metrics.saved_frames} frames saved on turns")
+    with LogReader(path) as reader:
+        check_verifiable(reader)
+        replayed = replay_log(reader, start_ns=recorded_start(reader))
+        verdict_replay = verify(reader, replayed, Nodes.ALL)
+    matched = sum(t.matched for t in verdict_replay.topics)
+    print(f"replay: {'identical' if verdict_replay.identical else 'DIVERGED'} — SLAM, mapping, "
+          f"detection and the decision node re-run from the log, {matched} outputs compared "
+          "byte for byte")
     report = diagnose(path)
     verdict = "healthy" if report.healthy else f"{len(report.problems)} problems"
-    print(f"\nlog doctor: {verdict} ({report.messages} messages, {len(report.checks)} checks)")
-    return 0 if report.healthy else 1
+    print(f"log doctor: {verdict} ({report.messages} messages, {len(report.checks)} checks)")
+    return 0 if report.healthy and verdict_replay.identical else 1

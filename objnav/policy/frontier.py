@@ -1,18 +1,18 @@
 """Semantic-frontier search (beyond the paper): the decision node's choice among related
 objects, with the random fallback replaced by frontier exploration.
 
-Candidates are the frontiers of the passable grid (the brain's map when it hands the policy
-one, else the map grown from depth, objnav.policy.exploration.DepthMap) and the remembered
-objects related to the target. A frontier is worth ``frontier_base`` plus what the related
-objects seen near it promise (relatedness, discounted by their distance from it) plus what the
-room type they suggest promises (the model's room table: which classes a room of each type
-shows, and how often the target), scaled down for small frontiers; an object is worth its
-relatedness; either is discounted by the robot's geodesic travel distance to it (fast marching over the map). The best is the goal until one
-beats it by the switch margin; frontiers are driven to until they are seen past, objects until
-reached (then they and what stands beside them count as visited). The robot looks round once at
-the start, so that the first choice is made on the whole surroundings. The target, seen or
-remembered, is approached as by the decision node. Random moves only when the map offers
-nothing at all.
+Candidates are the frontiers of the passable grid (the brain's map when it hands the policy one,
+else the map grown from depth, objnav.policy.exploration.DepthMap) and the remembered objects
+related to the target. A frontier is worth ``frontier_base`` plus what the related objects seen
+near it promise (relatedness, discounted by their distance from it) plus what the room type they
+suggest promises (the model's room table: which classes a room of each type shows, and how often
+the target), scaled down for small frontiers; an object is worth its relatedness; either is
+discounted by the robot's geodesic travel distance to it (fast marching over the map). The best
+is the goal until one beats it by the switch margin; frontiers are driven to until they are seen
+past, objects until reached (then they and what stands beside them count as visited). The robot
+looks round once at the start, so that the first choice is made on the whole surroundings. The
+target, seen or remembered, is approached as by the decision node. Random moves only when the
+map offers nothing at all.
 """
 
 from __future__ import annotations

@@ -163,6 +163,8 @@ def test_demo_writes_a_new_file_each_time(capsys: pytest.CaptureFixture[str],
         code, out, _ = run(capsys, "demo", "--out-dir", tmp_path, "--max-time", "2")
         assert code == 0
         assert f"demo-{n}.mcap" in out and "log doctor: healthy" in out
+        assert "metrics from the log: failed (stuck)" in out  # 2 s is too short to find it
+        assert "replay: identical" in out
 
 
 def test_the_installed_command_runs(tmp_path: Path, synthetic_log: Path) -> None:
