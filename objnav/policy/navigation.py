@@ -6,12 +6,15 @@ in view or remembered is approached, as by the paper's decision node."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, approach, best_of_class, steer
-from objnav.policy.exploration import DepthMap
+from objnav.policy.exploration import DepthMap, FrontierGrid, travel_field
 from objnav.policy.memory import ObjectMemory
 
 REPLAN_NS = 500_000_000
@@ -178,19 +181,22 @@ class TargetRule:
         self.engaged = False
         self._creep_since: int | None = None
         self._no_creep_until = 0
+        self._side = _SideApproach()
 
     @property
     def creeping(self) -> bool:
         return self._creep_since is not None
 
-    def _near_but_not_on_the_map(self, observation: Observation, distance: float) -> bool:
+    def _near_but_not_on_the_map(self, observation: Observation, distance: float,
+                                 target_at: tuple[float, float] | None) -> bool:
         """The target is ``distance`` away and the latest plan to it ends where the robot is,
         or makes a detour: creep by sight (from now, unless a creep just timed out)."""
         if self._creep_since is not None:
             if observation.stamp_ns - self._creep_since <= CREEP_NS:
                 return True
-            self._creep_since = None  # it did not get there: follow the map for a while
-            self._no_creep_until = observation.stamp_ns + 2 * CREEP_NS
+            self._creep_since = None  # it did not get there: from another side, if any
+            if target_at is None or not self._side.start(observation, self.navigator, target_at):
+                self._no_creep_until = observation.stamp_ns + 2 * CREEP_NS
         if observation.stamp_ns < self._no_creep_until or distance >= CREEP_M:
             return False
         navigator = self.navigator
@@ -216,16 +222,24 @@ class TargetRule:
             instance = int(target.instance_id) if target.instance_id.isdigit() else -1
             depth = target.position[2] if target.position is not None else math.inf
             far = depth > APPROACH_M
+            side = self._side.step(observation, self.navigator)
+            if side is not None:
+                return TargetStep(side, instance, reason)
+            at = (remembered.x, remembered.y) if remembered is not None else None
             if remembered is not None and far and not self._near_but_not_on_the_map(
-                    observation, depth):
+                    observation, depth, at):
                 velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
                                                    self.arrive_m)
             else:
                 velocity = approach(target, observation, config)
             return TargetStep(velocity, instance, reason)
         assert remembered is not None
+        side = self._side.step(observation, self.navigator)
+        if side is not None:
+            return TargetStep(side, remembered.instance_id, reason)
         distance = distance_to(observation, remembered.x, remembered.y)
-        if distance < TARGET_HERE_M or self._near_but_not_on_the_map(observation, distance):
+        if distance < TARGET_HERE_M or self._near_but_not_on_the_map(
+                observation, distance, (remembered.x, remembered.y)):
             bearing = bearing_to(observation, remembered.x, remembered.y)
             turn = bearing if abs(bearing) > 0.15 else 1.0  # faced it and it is not there: look
             velocity = Velocity(0.0, math.copysign(config.max_angular_rps * 0.6, turn))
@@ -233,3 +247,66 @@ class TargetRule:
             velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
                                                self.arrive_m)
         return TargetStep(velocity, remembered.instance_id, reason)
+
+
+@dataclass
+class _SideApproach:
+    """After a creep at the target failed: a free cell 0.4-0.9 m from it on another side, the
+    nearest one the map reaches, driven to before creeping again (the desk seen end-on from
+    the door, its front free beside the chair)."""
+
+    goal: tuple[float, float] | None = None
+    since: int = 0
+    tried: list[tuple[float, float]] = field(default_factory=list)
+
+    def start(self, observation: Observation, navigator: Navigator,
+              target_at: tuple[float, float]) -> bool:
+        ox, oy = observation.odom.pose.position[:2]
+        self.tried.append((ox, oy))
+        grid = navigator.grid
+        if not isinstance(grid, DepthMap | MapGrid):  # needs to know what was seen free
+            return False
+        spot = side_spot(grid, (ox, oy), target_at, self.tried, navigator.config.robot_radius_m)
+        if spot is None:
+            return False
+        self.goal, self.since = spot, observation.stamp_ns
+        return True
+
+    def step(self, observation: Observation, navigator: Navigator) -> Velocity | None:
+        """Toward the side goal; None when there is none (or it is reached, or timed out)."""
+        if self.goal is None:
+            return None
+        if (distance_to(observation, *self.goal) < 0.2
+                or observation.stamp_ns - self.since > CREEP_NS):
+            self.goal = None
+            return None
+        return navigator.drive_to(observation, *self.goal, 0.15)
+
+
+def side_spot(grid: FrontierGrid, start: tuple[float, float], target: tuple[float, float],
+              tried: list[tuple[float, float]], robot_radius_m: float,
+              near_m: float = 0.4, far_m: float = 0.9) -> tuple[float, float] | None:
+    """The observed free cell between ``near_m`` and ``far_m`` of ``target`` that is nearest
+    to ``start`` by travel and more than near_m from every spot in ``tried``; None if none."""
+    (sx, sy), (tx, ty) = start, target
+    res, origin = grid.resolution, grid.origin
+    lo = np.floor((np.array([min(sx, tx), min(sy, ty)]) - 1.5 - origin) / res).astype(int)
+    hi = np.floor((np.array([max(sx, tx), max(sy, ty)]) + 1.5 - origin) / res).astype(int)
+    window = (max(0, int(lo[1])), min(grid.cells, int(hi[1]) + 1),
+              max(0, int(lo[0])), min(grid.cells, int(hi[0]) + 1))
+    r0, r1, c0, c1 = window
+    if r0 >= r1 or c0 >= c1:
+        return None
+    travel = travel_field(grid, start, window, robot_radius_m + 0.05, CLEARANCE_M)
+    xs = origin + (np.arange(c0, c1) + 0.5) * res
+    ys = origin + (np.arange(r0, r1) + 0.5) * res
+    gx, gy = np.meshgrid(xs, ys)
+    to_target = np.hypot(gx - tx, gy - ty)
+    ok = (np.isfinite(travel.distance) & grid.free_cells[r0:r1, c0:c1]
+          & (to_target >= near_m) & (to_target <= far_m))
+    for px, py in tried:
+        ok &= np.hypot(gx - px, gy - py) > near_m
+    if not ok.any():
+        return None
+    best = int(np.argmin(np.where(ok, travel.distance, np.inf)))
+    return float(gx.flat[best]), float(gy.flat[best])

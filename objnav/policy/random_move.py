@@ -46,7 +46,7 @@ class RandomMoveWeights:
     # Cells within unknown_m of unseen space are this many times as likely (past them lies
     # what the robot has not seen; a cell in the middle of a searched room shows nothing new).
     unknown_m: float = 1.0
-    unknown_gain: float = 4.0
+    unknown_gain: float = 10.0
     arrive_m: float = 0.5
     look_first: bool = True  # a full turn before the first draw
     # A full turn at each goal reached: the camera sees 60 degrees, and a doorway beside the
