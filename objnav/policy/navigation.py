@@ -118,8 +118,9 @@ class Navigator:
     def unstick(self, observation: Observation, velocity: Velocity,
                 turn: float | None = None) -> Velocity:
         """Back off when forward commands have not moved the robot for a while (a door jamb
-        or table corner beside the robot, out of the camera's view), turning at ``turn`` rad/s
-        or, by default, to either side in turn (which side the obstacle is on is not known)."""
+        or table corner beside the robot, out of the camera's view) or any commands for longer
+        (turning to and fro in a doorway), turning at ``turn`` rad/s or, by default, to either
+        side in turn (which side the obstacle is on is not known)."""
         x, y = observation.odom.pose.position[:2]
         if turn is None:
             turn = BACK_OFF_TURN if self._back_offs % 2 else -BACK_OFF_TURN
@@ -128,30 +129,38 @@ class Navigator:
                 return Velocity(-0.15, turn)
             self._backing_until = None
             self._waypoint = None  # replan from where the robot ended up
-        if self._still_since is None or math.hypot(x - self._still_since[1],
-                                                   y - self._still_since[2]) > 0.05:
-            self._still_since = (observation.stamp_ns, x, y)
-        elif observation.stamp_ns - self._still_since[0] > WEDGED_NS:
-            self._still_since = None
-            self._backing_until = observation.stamp_ns + BACK_OFF_NS
-            self._back_offs += 1
-            return Velocity(-0.15, turn)
+        self._still_since, wedged = _stalled(self._still_since, observation.stamp_ns, x, y,
+                                             WEDGED_NS)
+        if wedged:
+            return self._back_off(observation.stamp_ns, turn)
         if velocity.linear <= 0:
             self._moving_since = None
             return velocity
-        if self._moving_since is None or math.hypot(x - self._moving_since[1],
-                                                    y - self._moving_since[2]) > 0.05:
-            self._moving_since = (observation.stamp_ns, x, y)
-        elif observation.stamp_ns - self._moving_since[0] > BLOCKED_NS:
-            self._moving_since = None
-            self._backing_until = observation.stamp_ns + BACK_OFF_NS
-            self._back_offs += 1
-            return Velocity(-0.15, turn)
+        self._moving_since, blocked = _stalled(self._moving_since, observation.stamp_ns, x, y,
+                                               BLOCKED_NS)
+        if blocked:
+            return self._back_off(observation.stamp_ns, turn)
         return velocity
+
+    def _back_off(self, stamp_ns: int, turn: float) -> Velocity:
+        self._backing_until = stamp_ns + BACK_OFF_NS
+        self._back_offs += 1
+        return Velocity(-0.15, turn)
 
     @property
     def backing_off(self) -> bool:
         return self._backing_until is not None
+
+
+def _stalled(mark: tuple[int, float, float] | None, stamp_ns: int, x: float, y: float,
+             limit_ns: int) -> tuple[tuple[int, float, float] | None, bool]:
+    """The robot at (x, y): the new mark of where it last moved from (time, x, y), and whether
+    it has not moved 5 cm from there for ``limit_ns`` (the mark is then cleared)."""
+    if mark is None or math.hypot(x - mark[1], y - mark[2]) > 0.05:
+        return (stamp_ns, x, y), False
+    if stamp_ns - mark[0] > limit_ns:
+        return None, True
+    return mark, False
 
 
 @dataclass(frozen=True)
