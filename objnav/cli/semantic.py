@@ -362,6 +362,13 @@ def run_model_show(args: argparse.Namespace) -> int:
         cells = ["—" if target == obj else f"{model.relatedness(target, obj):.3f}".rstrip("0")
                  .rstrip(".") for obj in classes]
         lines.append(f"| {target} | " + " | ".join(cells) + " |")
+    if model.rooms:
+        lines += ["", "rooms: the share of each place type's images showing the class", "",
+                  "| class | " + " | ".join(model.rooms) + " |",
+                  "|---" * (len(model.rooms) + 1) + "|"]
+        for name in classes:
+            shares = [f"{model.rooms[place].get(name, 0.0):.2f}" for place in model.rooms]
+            lines.append(f"| {name} | " + " | ".join(shares) + " |")
     print("\n".join(lines))
     if args.png is not None:
         _heatmap(model, classes, args.png)

@@ -36,6 +36,9 @@ def test_corpus_model_show_eval_compare(capsys: pytest.CaptureFixture[str], tmp_
     assert code == 0 and "10 classes" in out
     code, out, _ = run(capsys, "model", "show", model, "--png", tmp_path / "h.png")
     assert code == 0 and "| keyboard |" in out and (tmp_path / "h.png").exists()
+    assert "rooms:" not in out  # COCO images carry no place type
+    code, out, _ = run(capsys, "model", "show", "default", "--classes", "bed", "teddy bear")
+    assert code == 0 and "| class | bedroom |" in out and "| teddy bear | 0.49 |" in out
     code, out, _ = run(capsys, "model", "eval", model, "--coco", held_out, "--json",
                        "--png", tmp_path / "r.png")
     assert code == 0
