@@ -54,7 +54,8 @@ class ReplayBenchResult:
             "| replay | wall s | real-time factor |",
             "|---|---|---|",
             f"| policy only (logged detections) | {self.policy_s:.2f} | {self.policy_rtf:.0f}x |",
-            f"| full (oracle detection + policy) | {self.full_s:.2f} | {self.full_rtf:.0f}x |",
+            f"| full (oracle detection, SLAM, mapping, policy, planning) | {self.full_s:.2f} | "
+            f"{self.full_rtf:.0f}x |",
             "",
             f"batch of {self.batch_logs} logs, --verify: 1 worker {self.one_worker_s:.1f} s, "
             f"2 workers {self.two_workers_s:.1f} s (speed-up {self.speedup:.2f}x)",
@@ -63,8 +64,7 @@ class ReplayBenchResult:
             f"  policy-only >= {TARGET_POLICY_RTF:.0f}x: {self.policy_rtf:.0f}x "
             f"{ok[self.policy_rtf >= TARGET_POLICY_RTF]}",
             f"  full >= {TARGET_FULL_RTF:.0f}x: {self.full_rtf:.0f}x "
-            f"{ok[self.full_rtf >= TARGET_FULL_RTF]} (SLAM, mapping and planning are not in "
-            "the brain yet)",
+            f"{ok[self.full_rtf >= TARGET_FULL_RTF]}",
             f"  2 workers >= {TARGET_SPEEDUP}x faster than 1: {self.speedup:.2f}x "
             f"{ok[self.speedup >= TARGET_SPEEDUP]}",
         ])
