@@ -15,6 +15,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
+from objnav.planning.grid import SquareGrid
+
 Window = tuple[int, int, int, int]  # r0, r1, c0, c1
 EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -167,7 +169,7 @@ OCCUPIED_AT = 3
 EVIDENCE_MAX = 12
 
 
-class DepthMap:
+class DepthMap(SquareGrid):
     """A passable grid grown from the brain's depth points when it hands the policy no map (the
     policy then runs on the wheel odometry, in its frame): cells under a depth point of the
     robot's height band are obstacles (grown by the robot's radius, as the map's are); cells in
@@ -176,26 +178,13 @@ class DepthMap:
 
     def __init__(self, robot_radius_m: float, resolution: float = 0.05, size_m: float = 40.0,
                  range_m: float = 5.0, bin_rad: float = math.radians(2.0)) -> None:
-        self.resolution = resolution
-        self.cells = round(size_m / resolution)
-        self.origin = -size_m / 2.0
-        self.inflated_m = robot_radius_m
+        super().__init__(resolution, size_m, robot_radius_m)
         self.range_m = range_m
         self.bin_rad = bin_rad
         self.hits = np.zeros((self.cells, self.cells), dtype=np.int16)
         self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
         self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
         self._seen = np.zeros((self.cells, self.cells), dtype=bool)
-
-    def index(self, x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> tuple[
-            npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-        col = np.floor((x - self.origin) / self.resolution).astype(np.intp)
-        row = np.floor((y - self.origin) / self.resolution).astype(np.intp)
-        return row, col
-
-    def centre(self, row: int, col: int) -> tuple[float, float]:
-        return (self.origin + (col + 0.5) * self.resolution,
-                self.origin + (row + 0.5) * self.resolution)
 
     def occupied(self, window: Window) -> npt.NDArray[np.bool_]:
         r0, r1, c0, c1 = window
