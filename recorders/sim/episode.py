@@ -100,6 +100,9 @@ class EpisodeConfig:
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True
     annotate_detections: bool = True
+    # Whether the policy localises on the SLAM pose and plans on the map's grid (True) or on the
+    # wheel odometry and a grid it grows from depth (False).
+    policy_on_map: bool = False
 
     def __post_init__(self) -> None:
         if not 0 <= self.seed < 2**32:
@@ -130,6 +133,8 @@ class EpisodeConfig:
             # Nor had they a TF tree or annotations; their camera frame was "camera".
             values.setdefault("publish_tf", False)
             values.setdefault("annotate_detections", False)
+            # Nor did their policy use the SLAM pose and the map.
+            values.setdefault("policy_on_map", False)
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
                        robot=robot, oracle=oracle)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -312,7 +317,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
                                                robot_radius_m=config.robot.radius_m,
                                                slam=slam, mapping=mapping,
                                                publish_tf=config.publish_tf,
-                                               annotate_detections=config.annotate_detections))
+                                               annotate_detections=config.annotate_detections,
+                                               policy_on_map=config.policy_on_map))
 
 
 def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:
