@@ -30,7 +30,7 @@ class BatchRow:
     a null in the --table Parquet, not an empty text."""
 
     log: str
-    status: str  # identical, diverged, error
+    status: str  # identical, rounding (identical up to floating-point rounding), diverged, error
     inputs: int
     outputs: int
     mismatched: int
@@ -59,7 +59,8 @@ def _verify_at(location: str, name: str) -> BatchRow:
         return BatchRow(name, "error", 0, 0, 0, 0, 0, None, None, 0.0, message)
     first = report.first
     return BatchRow(
-        log=name, status="identical" if report.identical else "diverged",
+        log=name, status=("identical" if report.identical
+                          else "rounding" if report.equivalent else "diverged"),
         inputs=result.inputs, outputs=len(result.outputs),
         mismatched=sum(t.mismatched for t in report.topics),
         missing=sum(t.missing for t in report.topics),

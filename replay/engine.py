@@ -52,6 +52,7 @@ from replay.realrun import (
     real_brain,
     still_odometry,
 )
+from replay.rounding import rounding_difference
 from replay.snapshot import (
     SnapshotHeader,
     brain_key,
@@ -614,9 +615,19 @@ class TopicComparison:
     mismatched: int = 0
     missing: int = 0  # logged, not replayed
     extra: int = 0  # replayed, not logged
+    # Messages whose bytes differ in floating-point rounding only (replay.rounding), and by how
+    # much at most.
+    rounded: int = 0
+    largest_rounding: float = 0.0
 
     @property
     def identical(self) -> bool:
+        """Every message byte for byte."""
+        return self.equivalent and not self.rounded
+
+    @property
+    def equivalent(self) -> bool:
+        """Every message byte for byte, or differing in floating-point rounding only."""
         return not (self.mismatched or self.missing or self.extra)
 
 
@@ -641,11 +652,24 @@ class VerifyReport:
     def identical(self) -> bool:
         return all(t.identical for t in self.topics)
 
+    @property
+    def equivalent(self) -> bool:
+        """Identical, or differing in floating-point rounding only (as a CPU with other vector
+        kernels than the recording's computes)."""
+        return all(t.equivalent for t in self.topics)
+
+    @property
+    def rounded(self) -> list[TopicComparison]:
+        """The topics with messages that differ in rounding only."""
+        return [t for t in self.topics if t.rounded]
+
     def to_json(self) -> dict[str, Any]:
         return {
-            "log": str(self.source), "identical": self.identical,
+            "log": str(self.source), "identical": self.identical, "equivalent": self.equivalent,
             "topics": {t.topic: {"matched": t.matched, "mismatched": t.mismatched,
-                                 "missing": t.missing, "extra": t.extra} for t in self.topics},
+                                 "missing": t.missing, "extra": t.extra, "rounded": t.rounded,
+                                 "largest_rounding": t.largest_rounding}
+                       for t in self.topics},
             "first_divergence": None if self.first is None else {
                 "log_time_ns": self.first.log_time_ns, "topic": self.first.topic,
                 "index": self.first.index, "kind": self.first.kind,
@@ -731,18 +755,24 @@ def verify(reader: LogReader, result: ReplayResult, nodes: Nodes = Nodes.ALL) ->
             elif old[i][0] == new[i].log_time_ns and old[i][1] == new[i].data:
                 comparison.matched += 1
             else:
-                comparison.mismatched += 1
                 fields: tuple[str, ...] = ()
-                if not divergences or divergences[0].log_time_ns >= min(old[i][0],
-                                                                       new[i].log_time_ns):
-                    try:
-                        a = to_jsonable(store.deserialize_cdr(old[i][1], old[i][2]), None)
-                        b = to_jsonable(store.deserialize_cdr(new[i].data, new[i].msgtype), None)
-                        fields = tuple(field_differences(a, b)[:8])
-                    except Exception:  # a damaged logged message: the bytes differ, that is all
-                        fields = ("(undecodable logged message)",)
-                    if old[i][0] != new[i].log_time_ns:
-                        fields = ("log_time", *fields)
+                try:
+                    a = to_jsonable(store.deserialize_cdr(old[i][1], old[i][2]), None)
+                    b = to_jsonable(store.deserialize_cdr(new[i].data, new[i].msgtype), None)
+                except Exception:  # a damaged logged message: the bytes differ, that is all
+                    a = b = None
+                    fields = ("(undecodable logged message)",)
+                rounding = (rounding_difference(a, b)
+                            if a is not None and old[i][0] == new[i].log_time_ns else None)
+                if rounding is not None:
+                    comparison.rounded += 1
+                    comparison.largest_rounding = max(comparison.largest_rounding, rounding)
+                    continue
+                comparison.mismatched += 1
+                if a is not None:
+                    fields = tuple(field_differences(a, b)[:8])
+                if old[i][0] != new[i].log_time_ns:
+                    fields = ("log_time", *fields)
                 divergences.append(Divergence(min(old[i][0], new[i].log_time_ns), topic, i,
                                               "mismatch", fields))
         comparisons.append(comparison)

@@ -32,7 +32,9 @@ def register(commands: Any) -> None:
         description="Rebuilds the brain from the log alone (config and scene attachments, run "
                     "metadata), feeds it the logged inputs in log-time order on the log's clock "
                     "and collects its outputs. --verify compares them with the logged outputs, "
-                    "byte for byte (exit 0 only when identical); -o writes them to a new log. "
+                    "byte for byte (exit 0 only when identical, or identical up to the "
+                    "floating-point rounding of another CPU's vector instructions unless "
+                    "--exact); -o writes them to a new log. "
                     "--strategy and --set make a what-if replay; it is open loop: the logged "
                     "images do not follow the new choices. A log without config.json (an "
                     "imported real run) replays on a brain for real data: its logged "
@@ -43,6 +45,10 @@ def register(commands: Any) -> None:
                         help="one log, or many with --verify (a batch)")
     parser.add_argument("--verify", action="store_true",
                         help="compare every replayed output with the logged one")
+    parser.add_argument("--exact", action="store_true",
+                        help="with --verify: accept only byte-for-byte identity, not outputs "
+                             "that differ in floating-point rounding only (a log recorded on "
+                             "a CPU with other vector instructions)")
     parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT",
                         help="write the replayed outputs, with the logged inputs, to a new log")
     parser.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
@@ -184,8 +190,11 @@ def run_batch(args: argparse.Namespace) -> int:
                           str(row.missing), str(row.extra), first])
         print("\n".join(fmt.table(table, indent="")))
         identical = sum(row.status == "identical" for row in rows)
-        print(f"{identical} of {len(rows)} logs replay identically")
-    return 0 if all(row.status == "identical" for row in rows) else 1
+        rounding = sum(row.status == "rounding" for row in rows)
+        print(f"{identical} of {len(rows)} logs replay identically"
+              + (f", {rounding} up to floating-point rounding (status rounding)" if rounding else ""))
+    accepted = {"identical"} if args.exact else {"identical", "rounding"}
+    return 0 if all(row.status in accepted for row in rows) else 1
 
 
 def _describe_real(config: Any) -> str:
@@ -269,20 +278,32 @@ def run_one(args: argparse.Namespace) -> int:
         fmt.print_json(report.to_json())
     else:
         print("\n".join(lines))
+        header = ["topic", "matched", "mismatched", "missing", "extra"]
         rows = [[t.topic, str(t.matched), str(t.mismatched), str(t.missing), str(t.extra)]
                 for t in report.topics]
-        print("\n".join(fmt.table([["topic", "matched", "mismatched", "missing", "extra"], *rows])))
+        if report.rounded:
+            header.append("rounding only")
+            for row, t in zip(rows, report.topics, strict=True):
+                row.append(str(t.rounded))
+        print("\n".join(fmt.table([header, *rows])))
         if report.not_compared:
             print(f"not in the log (recorded before they existed), not compared: "
                   f"{', '.join(report.not_compared)}")
-        if report.first is None:
+        if report.identical:
             print("identical: every output matches the log byte for byte")
+        elif report.first is None:
+            where = ", ".join(f"{t.topic} ({t.rounded}, at most {t.largest_rounding:.1e})"
+                              for t in report.rounded)
+            print(f"identical up to floating-point rounding: every output matches the log byte "
+                  f"for byte but messages on {where} differ in their last digits, as a CPU "
+                  "with other vector instructions than the recording's computes them"
+                  + (" (--exact: not accepted)" if args.exact else ""))
         else:
             d = report.first
             fields = f"; fields: {', '.join(d.fields)}" if d.fields else ""
             print(f"first divergence: {d.kind} on {d.topic} #{d.index} at "
                   f"{fmt.stamp(d.log_time_ns)}{fields}")
-    return 0 if report.identical else 1
+    return 0 if report.identical or (report.equivalent and not args.exact) else 1
 
 
 def register_resim(commands: Any) -> None:

@@ -3,6 +3,7 @@ logs from before the tree replay as they were, and eval trajectory reads poses f
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import pytest
 
 from objnav.cli.main import main
 from objnav.messages import Topic
+from objnav.messages.typestore import typestore
 from objnav.slam.geometry import invert, matrix_from_pose
 from recorders.sim.episode import EpisodeConfig
 from replay.engine import Nodes, replay_log, verify
@@ -32,7 +34,10 @@ def test_a_log_from_before_the_tf_tree_replays_as_it_was(nodes: Nodes) -> None:
         result = replay_log(reader, nodes=nodes)
         report = verify(reader, result, nodes)
     assert not (config.publish_tf or config.annotate_detections)
-    assert report.identical, report.first
+    # The old log was recorded on a CPU with other vector kernels: its SLAM poses may differ
+    # here in their last digits, and in nothing else.
+    assert report.equivalent, report.first
+    assert {t.topic for t in report.rounded} <= {Topic.SLAM_POSE.value}
     assert not NEW_OUTPUTS & {o.topic for o in result.outputs}
     matched = {t.topic: t.matched for t in report.topics}
     assert matched[Topic.PLAN] > 0 and matched[Topic.CMD_VEL] > 0
@@ -154,3 +159,27 @@ def test_export_rosbag2_carries_the_tree_and_the_annotations(
     assert got == expected and all(expected.values())
     assert latched.durability is QosDurability.TRANSIENT_LOCAL
     assert moving.durability is QosDurability.VOLATILE
+
+
+def test_floating_point_rounding_is_told_apart_from_a_divergence(short_sim_log: Path) -> None:
+    with LogReader(short_sim_log) as reader:
+        result = replay_log(reader)
+        index = next(i for i, o in enumerate(result.outputs) if o.topic == Topic.SLAM_POSE)
+        output = result.outputs[index]
+        message = typestore().deserialize_cdr(output.data, output.msgtype)
+        x = message.pose.position.x
+        for nudge, equivalent in ((np.nextafter(x, np.inf), True), (x + 1e-3, False)):
+            message.pose.position.x = float(nudge)
+            data = typestore().serialize_cdr(message, output.msgtype)
+            changed = list(result.outputs)
+            changed[index] = type(output)(output.topic, output.msgtype, output.log_time_ns,
+                                          bytes(data))
+            report = verify(reader, dataclasses.replace(result, outputs=changed))
+            assert not report.identical
+            assert report.equivalent is equivalent
+            poses = next(t for t in report.topics if t.topic == Topic.SLAM_POSE)
+            assert (poses.rounded, poses.mismatched) == ((1, 0) if equivalent else (0, 1))
+            if equivalent:
+                assert report.first is None and 0 < poses.largest_rounding < 1e-15
+            else:
+                assert report.first is not None and report.first.fields == ("pose.position.x",)
