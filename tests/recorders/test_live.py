@@ -72,7 +72,7 @@ def test_record_sim_live_serves_the_episode_as_it_runs(tmp_path: Path,
     log = tmp_path / "live.mcap"
     codes: list[int] = []
     command = threading.Thread(target=lambda: codes.append(main([
-        "record", "sim", "-o", str(log), "--live", "--port", str(port), "--max-time", "2",
+        "record", "sim", "-o", str(log), "--live", "--port", str(port), "--max-time", "6",
         "--width", "64", "--height", "48"])))
     command.start()
     client: FoxgloveClient | None = None

@@ -43,7 +43,9 @@ def test_a_client_gets_the_logs_channels_and_every_message(synthetic_log: Path) 
             player = threading.Thread(target=lambda: sent.append(play(reader, server, speed=20)))
             started = time.monotonic()
             player.start()
-            client.poll_until(lambda r: len(r.messages) == len(expected))
+            # The last time update may come after the last message.
+            client.poll_until(lambda r: len(r.messages) == len(expected)
+                              and bool(r.times) and r.times[-1] == expected[-1][1])
             player.join()
             elapsed = time.monotonic() - started
         finally:

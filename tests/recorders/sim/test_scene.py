@@ -139,15 +139,23 @@ def _crowded(objects: int, side: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def test_ten_thousand_objects_validate_in_seconds(tmp_path: Path) -> None:
-    import time
+def test_ten_thousand_objects_validate_near_linearly(tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    from recorders.sim import geometry
 
-    path = write(tmp_path, _crowded(10_000, 100))
-    started = time.perf_counter()
-    scene = load_scene(path)
-    elapsed = time.perf_counter() - started
+    # Counted, not timed: each thing is tested against the few near it, not against all.
+    tests = 0
+    exact = geometry.rects_overlap
+
+    def counted(a: geometry.Rect, b: geometry.Rect) -> bool:
+        nonlocal tests
+        tests += 1
+        return exact(a, b)
+    monkeypatch.setattr(geometry, "rects_overlap", counted)
+    scene = load_scene(write(tmp_path, _crowded(10_000, 100)))
     assert len(scene.objects) == 10_090
-    assert elapsed < 5.0, f"{elapsed:.1f} s"
+    assert 0 < tests < 20 * len(scene.objects), tests  # all pairs: 5e7
+    monkeypatch.setattr(geometry, "rects_overlap", exact)
     # And the index still finds the one clash among them, naming the first object hit.
     clash = _crowded(10_000, 100) + ('[[objects]]\nname = "late"\nclass = "book"\n'
                                      "center = [25.6, 25.5]\nsize = [0.2, 0.2, 0.1]\n")
