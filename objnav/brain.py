@@ -71,7 +71,12 @@ def clearance_profile(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics
                       config: BrainConfig) -> tuple[tuple[float, float], ...]:
     """(heading, free distance) for each of PROFILE_HEADINGS: how far the robot could drive in
     that direction before its footprint meets a depth point in its height band (inf: none)."""
-    ahead, left = _obstacle_points(depth_mm, intrinsics, config)
+    return _profile_of(_obstacle_points(depth_mm, intrinsics, config), config)
+
+
+def _profile_of(points: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+                config: BrainConfig) -> tuple[tuple[float, float], ...]:
+    ahead, left = points
     corridor = config.robot_radius_m + 0.05
     profile = []
     for heading in PROFILE_HEADINGS:
@@ -102,7 +107,12 @@ def _obstacle_points(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
 def front_clearance(depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics,
                     config: BrainConfig) -> float:
     """Distance (m) to the nearest depth point in the robot's path straight ahead; inf when none."""
-    ahead, left = _obstacle_points(depth_mm, intrinsics, config)
+    return _front_of(_obstacle_points(depth_mm, intrinsics, config), config)
+
+
+def _front_of(points: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+              config: BrainConfig) -> float:
+    ahead, left = points
     in_path = (np.abs(left) < config.robot_radius_m + 0.05) & (ahead > 0)
     return float(ahead[in_path].min()) if np.any(in_path) else math.inf
 
@@ -160,10 +170,7 @@ class Brain:
             return []
         if self.detector is None:
             if topic == Topic.DEPTH_IMAGE and self._intrinsics is not None:
-                depth = c.image_from_msg(message)
-                self._clearance = front_clearance(depth, self._intrinsics, self.config)
-                self._profile = clearance_profile(depth, self._intrinsics, self.config)
-                self._points = _obstacle_points(depth, self._intrinsics, self.config)
+                self._measure(c.image_from_msg(message), self._intrinsics)
             elif topic == Topic.DETECTIONS:
                 self._detections = tuple(c.detections_from_msg(message))
                 self._frame_stamp = c.time_from_msg(message.header.stamp)
@@ -202,15 +209,21 @@ class Brain:
         )
         self._detections = tuple(self.detector.detect(frame))
         self._frame_stamp = stamp
-        self._clearance = front_clearance(frame.depth_mm, frame.intrinsics, self.config)
-        self._profile = clearance_profile(frame.depth_mm, frame.intrinsics, self.config)
-        self._points = _obstacle_points(frame.depth_mm, frame.intrinsics, self.config)
+        self._measure(frame.depth_mm, frame.intrinsics)
         if self._slam is not None:
             self._unlocalised = frame  # localised with the odometry of its own stamp
         self._camera_frame = str(parts[Topic.COLOR_IMAGE].header.frame_id)
         detections = c.detections_to_msg(list(self._detections), stamp, self._camera_frame)
         return [(Topic.DETECTIONS, detections, log_time_ns),
                 *self._annotated(detections, log_time_ns)]
+
+    def _measure(self, depth_mm: npt.NDArray[np.uint16], intrinsics: c.Intrinsics) -> None:
+        """The free space ahead and the obstacle points of a depth frame (one set of points
+        for the clearance, the profile and the policy's grid)."""
+        points = _obstacle_points(depth_mm, intrinsics, self.config)
+        self._clearance = _front_of(points, self.config)
+        self._profile = _profile_of(points, self.config)
+        self._points = points
 
     def _annotated(self, detections: Any, log_time_ns: int) -> list[Output]:
         """The detections drawn for Foxglove, from the message (logged or made) alone."""

@@ -44,9 +44,12 @@ class PassableGrid(SquareGrid):
         return (max(0, int(rows[0])), min(self.cells, int(rows[1]) + 1),
                 max(0, int(cols[0])), min(self.cells, int(cols[1]) + 1))
 
-    def redraw(self, window: tuple[int, int, int, int], leaves: Leaves) -> None:
+    def redraw(self, window: tuple[int, int, int, int], leaves: Leaves, exact: bool = False) -> None:
         """Recompute the cells of ``window`` from all band leaves over it (the octree's state
-        there, not an increment, so the grid always equals a projection of the whole octree)."""
+        there, not an increment, so the grid always equals a projection of the whole octree).
+        ``exact`` False paints a cube that ends before the window (the octree's box query
+        returns those one key short of it) as logs recorded before the setting have it: from
+        the window's start to as many cells before its far end (a slice's negative stop)."""
         r0, r1, c0, c1 = window
         occupied = np.zeros((r1 - r0, c1 - c0), dtype=bool)
         free = np.zeros_like(occupied)
@@ -64,14 +67,17 @@ class PassableGrid(SquareGrid):
         free[rows[seen], cols[seen]] = True
         # Pruned free space comes in larger cubes; each covers a block of cells (octree voxel
         # faces lie on multiples of the resolution, as the grid's do).
-        for k in np.flatnonzero(~single):
-            n = max(1, round(leaves.sizes[k] / res))
-            col = round((x[k] - half[k] - self.origin) / res) - c0
-            row = round((y[k] - half[k] - self.origin) / res) - r0
-            rows_in = slice(max(0, row), min(r1 - r0, row + n))
-            cols_in = slice(max(0, col), min(c1 - c0, col + n))
-            target = occupied if leaves.occupied[k] else free
-            target[rows_in, cols_in] = True
+        big = ~single
+        n = np.maximum(1, np.round(leaves.sizes[big] / res)).astype(np.intp)
+        col = np.round((x[big] - half[big] - self.origin) / res).astype(np.intp) - c0
+        row = np.round((y[big] - half[big] - self.origin) / res).astype(np.intp) - r0
+        stop_row, stop_col = np.minimum(r1 - r0, row + n), np.minimum(c1 - c0, col + n)
+        if not exact:
+            stop_row, stop_col = _slice_stop(stop_row, r1 - r0), _slice_stop(stop_col, c1 - c0)
+        blocks = (np.maximum(0, row), stop_row, np.maximum(0, col), stop_col)
+        big_occupied = leaves.occupied[big]
+        occupied |= _cover(occupied.shape, blocks, big_occupied)
+        free |= _cover(free.shape, blocks, ~big_occupied)
         self.occupied_cells[r0:r1, c0:c1] = occupied
         self.free_cells[r0:r1, c0:c1] = free & ~occupied
 
@@ -109,6 +115,28 @@ class PassableGrid(SquareGrid):
         y0 = self.origin + r0 * self.resolution
         return Grid(stamp_ns, frame_id, self.resolution, Pose((x0, y0, 0.0)),
                     self.values(window, inflate_m))
+
+
+def _slice_stop(stop: npt.NDArray[np.intp], length: int) -> npt.NDArray[np.intp]:
+    """Where ``[start:stop]`` stops in an axis of ``length``, as Python reads a negative stop
+    (from the end): the cubes were painted with slices, one by one, and so they still are
+    without ``exact``, so that logs recorded before it replay to the same grid."""
+    return np.where(stop < 0, np.maximum(0, length + stop), stop)
+
+
+def _cover(shape: tuple[int, int], blocks: tuple[npt.NDArray[np.intp], ...],
+           chosen: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """Cells inside any of the chosen blocks (row start, row end, column start, column end),
+    painted at once: +1 and -1 at the corners, summed along both axes."""
+    rows_lo, rows_hi, cols_lo, cols_hi = (b[chosen] for b in blocks)
+    keep = (rows_lo < rows_hi) & (cols_lo < cols_hi)
+    rows_lo, rows_hi, cols_lo, cols_hi = (b[keep] for b in (rows_lo, rows_hi, cols_lo, cols_hi))
+    corners = np.zeros((shape[0] + 1, shape[1] + 1), dtype=np.intp)
+    np.add.at(corners, (rows_lo, cols_lo), 1)
+    np.add.at(corners, (rows_lo, cols_hi), -1)
+    np.add.at(corners, (rows_hi, cols_lo), -1)
+    np.add.at(corners, (rows_hi, cols_hi), 1)
+    return np.asarray(corners.cumsum(axis=0).cumsum(axis=1)[:shape[0], :shape[1]] > 0)
 
 
 def cells_of(grid: Grid) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:

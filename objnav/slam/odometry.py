@@ -256,7 +256,6 @@ class RgbdOdometry:
         self._base_in_camera = invert(self._camera_in_base)
         self._orb: Any = None
         self._orb_area = 0
-        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         self._state = _State()
 
     @property
@@ -499,30 +498,33 @@ class RgbdOdometry:
         """Map points and pixels matched with the ratio test, keyframe by keyframe (one 3-D point
         seen by two keyframes would fail a ratio test over both); per keypoint the best match."""
         config = self.config
-        best: dict[int, tuple[int, npt.NDArray[np.float64], int]] = {}
+        count = len(descriptors)
+        # Per keypoint, the best distance so far, and the map point and keyframe it came from.
+        best = np.full(count, np.inf)
+        points = np.zeros((count, 3))
+        sources = np.zeros(count, dtype=np.intp)
         for keyframe in self._local_map(predicted):
             if len(keyframe.descriptors) < 2:
                 continue
-            for pair in self._matcher.knnMatch(descriptors, keyframe.descriptors, k=2):
-                if len(pair) < 2:
-                    continue
-                first, second = pair
-                if (first.distance > config.max_hamming
-                        or first.distance >= config.ratio_test * second.distance):
-                    continue
-                previous = best.get(first.queryIdx)
-                if previous is None or first.distance < previous[0]:
-                    best[first.queryIdx] = (int(first.distance), keyframe.points[first.trainIdx],
-                                            keyframe.index)
-        order = sorted(best)
-        if not order:
+            # The two nearest train descriptors of each query, as BFMatcher.knnMatch(k=2) finds
+            # them (it runs this very function; equal distances keep the lower index first).
+            distance, nearest = cv2.batchDistance(descriptors, keyframe.descriptors, cv2.CV_32S,
+                                                  normType=cv2.NORM_HAMMING, K=2)
+            first, second = distance[:, 0].astype(np.float64), distance[:, 1].astype(np.float64)
+            passes = (first <= config.max_hamming) & (first < config.ratio_test * second)
+            # Another keyframe's match replaces an earlier one only when strictly closer.
+            better = passes & (first < best)
+            best[better] = first[better]
+            points[better] = keyframe.points[nearest[better, 0]]
+            sources[better] = keyframe.index
+        order = np.flatnonzero(np.isfinite(best))
+        if order.size == 0:
             return _Matches(np.zeros((0, 3)), np.zeros((0, 2)), np.zeros(0, np.intp),
                             np.zeros(0, np.intp))
-        object_points = np.array([best[i][1] for i in order], dtype=np.float64)
         image_points = (np.array([keypoints[i].pt for i in order], dtype=np.float64)
                         if pixels is None else pixels[order])
-        return _Matches(object_points, image_points, np.array(order, dtype=np.intp),
-                        np.array([best[i][2] for i in order], dtype=np.intp))
+        return _Matches(np.ascontiguousarray(points[order]), image_points,
+                        order.astype(np.intp), sources[order])
 
     def _finish(self, stamp_ns: int, status: TrackingStatus, base_pose: Matrix, fix: _Fix,
                 keypoints: tuple[cv2.KeyPoint, ...], pixels: npt.NDArray[np.float64] | None,

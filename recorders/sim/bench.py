@@ -7,6 +7,7 @@ breaks down.
 
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -16,6 +17,8 @@ from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, EpisodeResult, Localisation, run_episode
 
 TARGET_RTF = 10.0
+# With SLAM and mapping, the brain may cost at most this share of what rendering costs.
+TARGET_BRAIN_PER_RENDER = 0.5
 
 
 @dataclass(frozen=True)
@@ -36,6 +39,11 @@ class SimBenchRow:
     full_brain: bool = False
 
     @property
+    def brain_per_render(self) -> float:
+        cpu = self.result.stage_cpu_s
+        return cpu["brain"] / cpu["render"] if cpu["render"] > 0 else math.inf
+
+    @property
     def label(self) -> str:
         return f"{self.width}x{self.height}" + (" + SLAM + mapping" if self.full_brain else "")
 
@@ -53,29 +61,45 @@ class SimBenchResult:
     def target_met(self) -> bool:
         return self.default_rtf >= TARGET_RTF
 
+    @property
+    def full_brain_per_render(self) -> float | None:
+        """CPU seconds of the brain per CPU second of rendering, in the SLAM + mapping row."""
+        full = [row for row in self.rows if row.full_brain]
+        return full[0].brain_per_render if full else None
+
     def report(self) -> str:
         c = self.config
         lines = [
             f"objnav bench sim: apartment, random search, {c.sim_seconds:.0f} sim s, camera "
-            f"{c.camera_rate_hz:g} Hz, control 10 Hz, one process (one core)",
+            f"{c.camera_rate_hz:g} Hz, control 10 Hz, one process (one core); stage shares "
+            "and brain/render in CPU seconds of the process (robust to other load), real-time "
+            "factor in wall and in CPU seconds",
             "",
-            "| resolution | real-time factor | wall s | render | brain | record "
-            "| robot | other | log MB/sim s |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| resolution | real-time factor | per CPU s | wall s | CPU s | render | brain "
+            "| record | robot | other | brain/render | log MB/sim s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for row in self.rows:
             r = row.result
-            stages = r.stage_s
-            other = max(0.0, r.wall_s - sum(stages.values()))
-            share = {k: v / r.wall_s for k, v in stages.items()}
+            stages = r.stage_cpu_s
+            cpu = max(r.cpu_s, 1e-9)
+            other = max(0.0, cpu - sum(stages.values()))
+            share = {k: v / cpu for k, v in stages.items()}
             lines.append(
-                f"| {row.label} | {r.real_time_factor:.1f}x | {r.wall_s:.1f} | "
+                f"| {row.label} | {r.real_time_factor:.1f}x | {r.time_s / cpu:.1f}x | "
+                f"{r.wall_s:.1f} | {r.cpu_s:.1f} | "
                 f"{share['render']:.0%} | {share['brain']:.0%} | {share['record']:.0%} | "
-                f"{share['physics']:.0%} | {other / r.wall_s:.0%} | "
+                f"{share['physics']:.0%} | {other / cpu:.0%} | {row.brain_per_render:.2f} | "
                 f"{row.log_bytes / 1e6 / r.time_s:.2f} |")
         verdict = "ok" if self.target_met else "MISSED"
         lines += ["", f"target: >= {TARGET_RTF:.0f}x real time at "
                       f"{self.rows[0].width}x{self.rows[0].height}: {self.default_rtf:.1f}x {verdict}"]
+        ratio = self.full_brain_per_render
+        if ratio is not None:
+            verdict = "ok" if ratio <= TARGET_BRAIN_PER_RENDER else "MISSED"
+            lines.append(f"target: brain <= {TARGET_BRAIN_PER_RENDER:g} x render with SLAM and "
+                         f"mapping at {self.rows[0].width}x{self.rows[0].height}: "
+                         f"{ratio:.2f} x {verdict}")
         return "\n".join(lines)
 
 

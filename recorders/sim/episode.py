@@ -103,6 +103,9 @@ class EpisodeConfig:
     # Whether the policy localises on the SLAM pose and plans on the map's grid (True) or on the
     # wheel odometry and a grid it grows from depth (False).
     policy_on_map: bool = False
+    # The map's grid redrawn exactly, and only where each keyframe's rays went (MappingConfig.
+    # exact_redraw); off for logs recorded before it, whose grids kept stray blocks.
+    exact_map_redraw: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.seed < 2**32:
@@ -135,6 +138,7 @@ class EpisodeConfig:
             values.setdefault("annotate_detections", False)
             # Nor did their policy use the SLAM pose and the map.
             values.setdefault("policy_on_map", False)
+            values.setdefault("exact_map_redraw", False)
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
                        robot=robot, oracle=oracle)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -165,6 +169,10 @@ class EpisodeResult:
     messages: int = 0
     wall_s: float = 0.0
     stage_s: dict[str, float] = field(default_factory=dict)
+    # The same in CPU seconds of this process (all its threads): what each stage costs whatever
+    # else the machine runs meanwhile; cpu_s is the whole episode's.
+    cpu_s: float = 0.0
+    stage_cpu_s: dict[str, float] = field(default_factory=dict)
     shortest_path_m: float = math.inf
 
     @property
@@ -310,7 +318,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
     # The simulated robot maps its lost frames' keyframes on the wheel odometry, as it always
     # has (so logs recorded before the setting existed replay identical).
     mapping = (MappingConfig(max_range_m=min(MappingConfig.max_range_m, config.camera.far_m),
-                             robot_radius_m=config.robot.radius_m, lost_keyframes=True)
+                             robot_radius_m=config.robot.radius_m, lost_keyframes=True,
+                             exact_redraw=config.exact_map_redraw)
                if config.mapping else None)
     return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
                                                camera_pitch_rad=config.camera.pitch_rad,
@@ -326,14 +335,20 @@ def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:
     return any(i < len(counts) and counts[i] >= min_pixels for i in target_ids)
 
 
+STAGES = ("render", "brain", "record", "physics")
+
+
 class _Stages:
+    """Wall and CPU seconds spent in each stage of the loop."""
+
     def __init__(self) -> None:
-        self.seconds: dict[str, float] = {"render": 0.0, "brain": 0.0, "record": 0.0,
-                                          "physics": 0.0}
+        self.seconds: dict[str, float] = dict.fromkeys(STAGES, 0.0)
+        self.cpu_seconds: dict[str, float] = dict.fromkeys(STAGES, 0.0)
 
     def timed(self, stage: str, action: Callable[[], T]) -> T:
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = action()
+        self.cpu_seconds[stage] += time.process_time() - start_cpu
         self.seconds[stage] += time.perf_counter() - start
         return result
 
@@ -352,7 +367,7 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
                 scene_file: Path | None = None, model_data: bytes | None = None) -> EpisodeResult:
     """Run (and record, given a writer) one episode; ``scene_file`` and ``model_data`` override
     ``config.scene`` and ``config.model`` (resimulation uses what the log carries)."""
-    wall_start = time.perf_counter()
+    wall_start, cpu_start = time.perf_counter(), time.process_time()
     scene_path = scene_file or resolve_scene(config.scene)
     scene = load_scene(scene_path)
     targets = target_footprints(scene, config.target)
@@ -368,6 +383,7 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
     try:
         result = _loop(config, scene, scene_path, targets, start, world, writer, progress,
                        odom_rng, wall_start, model_data)
+        result.cpu_s = time.process_time() - cpu_start
     finally:
         world.close()
     result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
@@ -491,4 +507,5 @@ def _loop(config: EpisodeConfig, scene: Scene, scene_path: Path, targets: list[R
                          end=PlanarPose(robot.pose.x, robot.pose.y, robot.pose.yaw),
                          target_seen=seen, trajectory=trajectory, decisions=decisions,
                          frames=frames, messages=messages,
-                         wall_s=time.perf_counter() - wall_start, stage_s=stages.seconds)
+                         wall_s=time.perf_counter() - wall_start, stage_s=stages.seconds,
+                         stage_cpu_s=stages.cpu_seconds)
