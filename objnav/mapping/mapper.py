@@ -16,12 +16,6 @@ from objnav.mapping.voxel import voxel_down_sample
 from objnav.messages.convert import Grid, Intrinsics
 from objnav.slam.geometry import Matrix, depth_cloud, invert, rotation_angle, transform_points
 
-# The rows of each strip of the grid redrawn after a keyframe, and the margin (cells) around its
-# rays: a voxel the ray crosses reaches half a cell past it, the ray's end snapped to the centre
-# of its voxel moves half a cell more.
-STRIP_ROWS = 8
-RAY_MARGIN_CELLS = 3
-
 
 @dataclass(frozen=True)
 class MappingConfig:
@@ -42,10 +36,9 @@ class MappingConfig:
     # the last one mapped (0 and 0: every one). A frame-to-frame SLAM makes every frame one.
     keyframe_distance_m: float = 0.0
     keyframe_angle_rad: float = 0.0
-    # True: after a keyframe the grid is redrawn only in strips over the cells its rays crossed
-    # (reading the octree costs per leaf: a third of the leaves of the rays' box), and the
-    # octree's cubes that end just before a window paint nothing. False, as before: the whole
-    # box of the rays is redrawn, and such a cube paints a block across the window.
+    # True: an octree cube that ends just before the grid's redraw window (the octree's box
+    # query returns those, one key short of the box) paints nothing. False, as the grid was
+    # drawn before: such a cube paints a block across the window, free or occupied.
     exact_redraw: bool = False
 
     def __post_init__(self) -> None:
@@ -98,58 +91,17 @@ class Mapper:
         direction = cloud - origin
         length = np.linalg.norm(direction, axis=1, keepdims=True)
         ends = origin + direction * np.minimum(1.0, config.max_range_m / np.maximum(length, 1e-9))
-        half = config.resolution_m / 2
         margin = config.resolution_m
         low = np.minimum(ends.min(axis=0), origin) - margin
         high = np.maximum(ends.max(axis=0), origin) + margin
-        box = self.grid.window((float(low[0]), float(low[1])), (float(high[0]), float(high[1])))
-        # Exact: only the cells the rays crossed can change; the octree's leaves are read strip
-        # by strip over them, not over the whole box of the rays.
-        windows = self._ray_windows(origin, ends, box) if config.exact_redraw else [box]
-        for window in windows:
-            r0, r1, c0, c1 = window
-            x0, y0 = self.grid.centre(r0, c0)
-            x1, y1 = self.grid.centre(r1 - 1, c1 - 1)
-            leaves = self.octree.leaves((x0 - half, y0 - half, config.band_min_m),
-                                        (x1 + half, y1 + half, config.band_max_m))
-            self.grid.redraw(window, leaves, exact=config.exact_redraw)
-
-    def _ray_windows(self, origin: npt.NDArray[np.float64], ends: npt.NDArray[np.float64],
-                     box: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
-        """Windows of ``box`` (the box of the rays), strips of STRIP_ROWS rows, that cover
-        every cell a ray from ``origin`` to one of ``ends`` may have updated: in each strip, the
-        columns between the leftmost and the rightmost point of any ray inside it, widened by
-        a margin that holds the octree's voxels along the ray and its end snapped to a voxel
-        centre. Cells no ray crossed keep their projection: no voxel over them changed (a
-        pruned cube splits into, or eight equal ones merge to, cubes of its value)."""
-        res = self.config.resolution_m
-        margin = RAY_MARGIN_CELLS * res
-        ox, oy = float(origin[0]), float(origin[1])
-        ex, ey = ends[:, 0], ends[:, 1]
-        row_lo, row_hi, col_lo, col_hi = box
-        windows = []
-        for r0 in range(row_lo, row_hi, STRIP_ROWS):
-            r1 = min(row_hi, r0 + STRIP_ROWS)
-            # The strip's y range, widened by the margin: the rays' part in it (t along each ray).
-            y_lo = self.grid.origin + r0 * res - margin
-            y_hi = self.grid.origin + r1 * res + margin
-            dy = ey - oy
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_a, t_b = (y_lo - oy) / dy, (y_hi - oy) / dy
-            flat = dy == 0
-            t_in = np.where(flat, 0.0, np.maximum(0.0, np.minimum(t_a, t_b)))
-            t_out = np.where(flat, 1.0, np.minimum(1.0, np.maximum(t_a, t_b)))
-            crosses = (t_in <= t_out) & (~flat | ((oy >= y_lo) & (oy <= y_hi)))
-            if not crosses.any():
-                continue
-            dx = ex[crosses] - ox
-            xs = np.concatenate([ox + t_in[crosses] * dx, ox + t_out[crosses] * dx])
-            window = self.grid.window((float(xs.min()) - margin, y_lo + margin),
-                                      (float(xs.max()) + margin, y_hi - margin))
-            c0, c1 = max(col_lo, window[2]), min(col_hi, window[3])
-            if c0 < c1:
-                windows.append((r0, r1, c0, c1))
-        return windows
+        window = self.grid.window((float(low[0]), float(low[1])), (float(high[0]), float(high[1])))
+        r0, r1, c0, c1 = window
+        x0, y0 = self.grid.centre(r0, c0)
+        x1, y1 = self.grid.centre(r1 - 1, c1 - 1)
+        half = config.resolution_m / 2
+        leaves = self.octree.leaves((x0 - half, y0 - half, config.band_min_m),
+                                    (x1 + half, y1 + half, config.band_max_m))
+        self.grid.redraw(window, leaves, exact=config.exact_redraw)
 
     def grid_message(self, stamp_ns: int, frame_id: str = "map") -> Grid | None:
         """The passable grid: occupied cells grown by the robot's radius, free, unknown."""

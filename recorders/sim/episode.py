@@ -103,8 +103,8 @@ class EpisodeConfig:
     # Whether the policy localises on the SLAM pose and plans on the map's grid (True) or on the
     # wheel odometry and a grid it grows from depth (False).
     policy_on_map: bool = False
-    # The map's grid redrawn exactly, and only where each keyframe's rays went (MappingConfig.
-    # exact_redraw); off for logs recorded before it, whose grids kept stray blocks.
+    # The map's grid without the stray blocks that octree cubes just outside a redraw window
+    # painted (MappingConfig.exact_redraw); off for logs recorded before it.
     exact_map_redraw: bool = True
 
     def __post_init__(self) -> None:

@@ -1,21 +1,16 @@
 """The mapping's faster paths compute what the slower ones did, to the bit: the voxel filter
 against Open3D's, the pruned cubes painted at once against one by one (a cube ending before the
-window too, as it was painted before the exact redraw), the exact grid redrawn strip by strip
-over the rays against the exact grid redrawn over the whole box of the rays."""
+window too, as it was painted before the exact redraw)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import open3d as o3d
 
-from objnav.mapping import Mapper, MappingConfig
+from objnav.mapping import MappingConfig
 from objnav.mapping.grid import PassableGrid
 from objnav.mapping.octree import Leaves
 from objnav.mapping.voxel import voxel_down_sample
-from objnav.messages.convert import Intrinsics
-from objnav.slam.geometry import camera_in_base, planar
 
 
 def open3d_down_sample(points: np.ndarray, voxel_m: float) -> np.ndarray:
@@ -34,65 +29,6 @@ def test_the_voxel_filter_is_open3ds_to_the_bit() -> None:
         ours, theirs = voxel_down_sample(points, voxel), open3d_down_sample(points, voxel)
         assert ours.shape == theirs.shape
         assert np.array_equal(ours.view(np.uint64), theirs.view(np.uint64))
-
-
-class WholeBoxMapper(Mapper):
-    """The grid redrawn over the whole box of each keyframe's rays, as without exact_redraw."""
-
-    def _ray_windows(self, origin: np.ndarray, ends: np.ndarray,
-                     box: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
-        return [box]
-
-
-def room_depth(intrinsics: Intrinsics, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Depth (mm) of a 4 m x 3 m room with a box in it, by ray casting planes, with noise and
-    holes; a doorway in one wall looks out to 8 m (beyond the map's range)."""
-    v, u = np.mgrid[0:intrinsics.height, 0:intrinsics.width].astype(np.float64)
-    rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
-                     np.ones_like(u)], axis=-1)
-    world = rays @ pose[:3, :3].T
-    origin = pose[:3, 3]
-    best = np.full(u.shape, np.inf)
-    planes = [(0, -2.0), (0, 2.0), (1, -1.5), (1, 1.5), (2, 0.0), (2, 2.5)]
-    for axis, offset in planes:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (offset - origin[axis]) / world[..., axis]
-        hit = origin + t[..., None] * world
-        if axis == 0 and offset > 0:  # the doorway
-            t = np.where((np.abs(hit[..., 1]) < 0.4) & (hit[..., 2] < 2.0), 8.0 / np.maximum(
-                np.linalg.norm(world, axis=-1), 1e-9), t)
-        best = np.where((t > 0) & (t < best), t, best)
-    # A box 0.6 m on a side at (0.8, -0.5), 0.7 m high: its top and two faces.
-    for axis, offset in [(0, 0.5), (1, -0.8), (2, 0.7)]:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (offset - origin[axis]) / world[..., axis]
-        hit = origin + t[..., None] * world
-        inside = ((np.abs(hit[..., 0] - 0.8) <= 0.3 + 1e-9) & (np.abs(hit[..., 1] + 0.5) <= 0.3 + 1e-9)
-                  & (hit[..., 2] >= -1e-9) & (hit[..., 2] <= 0.7 + 1e-9))
-        best = np.where(inside & (t > 0) & (t < best), t, best)
-    depth = best * rays[..., 2] * (1.0 + rng.normal(0.0, 0.01, best.shape))
-    depth[rng.random(best.shape) < 0.03] = 0.0
-    return np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
-
-
-def test_the_grid_redrawn_over_the_rays_equals_the_grid_redrawn_over_their_box() -> None:
-    rng = np.random.default_rng(3)
-    intrinsics = Intrinsics(96, 72, 80.0, 80.0, 47.5, 35.5)
-    config = MappingConfig(pixel_stride=1, robot_radius_m=0.18, exact_redraw=True)
-    strips, whole = Mapper(config), WholeBoxMapper(config)
-    for step in range(24):
-        angle = step * 0.7
-        base = planar(-1.2 + 0.6 * math.cos(step * 0.4), 0.8 * math.sin(step * 0.3), angle)
-        pose = base @ camera_in_base(0.8, 0.26)
-        depth = room_depth(intrinsics, pose, rng)
-        strips.integrate(depth, intrinsics, pose)
-        whole.integrate(depth, intrinsics, pose)
-        assert np.array_equal(strips.grid.occupied_cells, whole.grid.occupied_cells), step
-        assert np.array_equal(strips.grid.free_cells, whole.grid.free_cells), step
-    assert strips.grid.occupied_cells.any() and strips.grid.free_cells.sum() > 500
-    first, second = strips.grid_message(5), whole.grid_message(5)
-    assert first is not None and second is not None
-    assert np.array_equal(first.cells, second.cells)
 
 
 def test_pruned_cubes_paint_their_blocks_as_one_by_one() -> None:
