@@ -257,6 +257,7 @@ class RgbdOdometry:
         self._orb: Any = None
         self._orb_area = 0
         self._state = _State()
+        self._inverses: dict[int, Matrix] = {}  # camera_T_map of the keyframes, by index
 
     @property
     def keyframes(self) -> tuple[Keyframe, ...]:
@@ -484,7 +485,10 @@ class RgbdOdometry:
         camera = predicted @ self._camera_in_base
         nearby = []
         for keyframe in keyframes[:-config.local_map_keyframes]:
-            offset = invert(keyframe.camera_pose) @ camera
+            inverse = self._inverses.get(keyframe.index)
+            if inverse is None:  # each older keyframe is looked at on every frame
+                inverse = self._inverses[keyframe.index] = invert(keyframe.camera_pose)
+            offset = inverse @ camera
             distance = float(np.linalg.norm(offset[:3, 3]))
             angle = rotation_angle(offset)
             if distance < config.revisit_distance_m and angle < config.revisit_angle_rad:
