@@ -36,6 +36,10 @@ class MappingConfig:
     # the last one mapped (0 and 0: every one). A frame-to-frame SLAM makes every frame one.
     keyframe_distance_m: float = 0.0
     keyframe_angle_rad: float = 0.0
+    # True: an octree cube that ends just before the grid's redraw window (the octree's box
+    # query returns those, one key short of the box) paints nothing. False, as the grid was
+    # drawn before: such a cube paints a block across the window, free or occupied.
+    exact_redraw: bool = False
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.resolution_m <= 0.5:
@@ -97,7 +101,7 @@ class Mapper:
         half = config.resolution_m / 2
         leaves = self.octree.leaves((x0 - half, y0 - half, config.band_min_m),
                                     (x1 + half, y1 + half, config.band_max_m))
-        self.grid.redraw(window, leaves)
+        self.grid.redraw(window, leaves, exact=config.exact_redraw)
 
     def grid_message(self, stamp_ns: int, frame_id: str = "map") -> Grid | None:
         """The passable grid: occupied cells grown by the robot's radius, free, unknown."""
