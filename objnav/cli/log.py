@@ -52,6 +52,26 @@ def register(commands: Any) -> None:
                      help="summarise arrays longer than N")
     cat.set_defaults(run=run_cat)
 
+    view = tools.add_parser("view", help="a picture of the log at one moment, panel for panel "
+                                         "as a Foxglove layout lays it out",
+                            description="Draws the log at time T as the Foxglove layout's "
+                                        "panels show it (the shipped "
+                                        "datasets/foxglove/objnav.json unless --layout): the "
+                                        "images with their annotations, the 3-D panel as a top "
+                                        "view of the frame it follows, the latest messages and "
+                                        "the plots. Topics the log lacks are left out with a "
+                                        "note in their panel. The same inputs give the same "
+                                        "PNG bytes.")
+    view.add_argument("log", type=Path, metavar="LOG")
+    view.add_argument("--at", type=seconds, metavar="T",
+                      help="seconds from the log start (default: the middle of the log)")
+    view.add_argument("-o", "--output", type=Path, required=True, metavar="PNG",
+                      help="the picture to write")
+    view.add_argument("--layout", type=Path, metavar="FILE",
+                      help="a Foxglove layout (default: datasets/foxglove/objnav.json)")
+    view.add_argument("--force", action="store_true", help="overwrite PNG if it exists")
+    view.set_defaults(run=run_view)
+
 
 def run_doctor(args: argparse.Namespace) -> int:
     from replay.doctor import diagnose
@@ -153,4 +173,17 @@ def run_cat(args: argparse.Namespace) -> int:
             out.flush()
         except BrokenPipeError:  # `objnav log cat LOG | head` is fine
             sys.stderr.close()
+    return 0
+
+
+def run_view(args: argparse.Namespace) -> int:
+    from replay.view import render_view
+
+    view = render_view(args.log, args.output, at_s=args.at, layout=args.layout,
+                       overwrite=args.force)
+    print(f"{view.output}: {args.log} at {view.at_s:.3f} s of {view.duration_s:.3f} s, "
+          f"{len(view.panels)} panels: {'; '.join(view.titles)}")
+    for panel in view.panels:
+        for note in panel.notes:
+            print(f"  {panel.title}: {note}")
     return 0
