@@ -27,7 +27,7 @@ import textwrap
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -41,9 +41,13 @@ from replay.jsonify import to_jsonable
 from replay.layout import Panel, PanelKind, Rect, load_layout
 from replay.reader import LogMessage, LogReader
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 NS_PER_S = 1_000_000_000
 FIGURE_INCHES = (16.0, 9.0)
 DPI = 100
+PANEL = "panel"  # the label of a panel's main axes (colour bars and legends have others)
 # The bottom strip: which log, and where the playhead is (Foxglove's playback bar).
 FOOTER = 0.035
 PANEL_PAD = 0.006  # between panels, in figure fractions
@@ -77,20 +81,17 @@ class PanelView:
 
 @dataclass(frozen=True)
 class View:
-    output: Path
     at_s: float  # the playhead, from the log start
     duration_s: float
     panels: tuple[PanelView, ...]
     titles: tuple[str, ...]  # the panels' titles as the figure has them, in layout order
 
 
-def render_view(log: Path, output: Path, *, at_s: float | None = None,
-                layout: Path | None = None, overwrite: bool = False) -> View:
-    """Draw ``log`` at ``at_s`` seconds from its start (the middle when None) into the PNG
-    ``output``, as the Foxglove ``layout`` (the shipped one when None) lays it out."""
-    layout = layout if layout is not None else default_layout()
-    panels = load_layout(layout)
-    check_output(output, overwrite=overwrite, inputs=[log, layout])
+def draw_view(log: Path, *, at_s: float | None = None,
+              layout: Path | None = None) -> tuple[Figure, View]:
+    """The figure of ``log`` at ``at_s`` seconds from its start (the middle when None), as the
+    Foxglove ``layout`` (the shipped one when None) lays it out."""
+    panels = load_layout(layout if layout is not None else default_layout())
     with LogReader(log) as reader:
         start_ns, end_ns = reader.index.start_ns, reader.index.end_ns
         if not any(t.count for t in reader.topics()):
@@ -105,11 +106,20 @@ def render_view(log: Path, output: Path, *, at_s: float | None = None,
             at_ns = start_ns + round(at_s * NS_PER_S)
         moment = _read_moment(reader, panels, at_ns)
         figure, views = _draw(reader.path, panels, moment)
+    titles = tuple(ax.get_title(loc="left") for ax in figure.axes if ax.get_label() == PANEL)
+    return figure, View((at_ns - start_ns) / NS_PER_S, duration_s, views, titles)
+
+
+def render_view(log: Path, output: Path, *, at_s: float | None = None,
+                layout: Path | None = None, overwrite: bool = False) -> View:
+    """:func:`draw_view` written to the PNG ``output`` (checked before the log is read)."""
+    layout = layout if layout is not None else default_layout()
+    check_output(output, overwrite=overwrite, inputs=[log, layout])
+    figure, view = draw_view(log, at_s=at_s, layout=layout)
     with atomic_path(output, overwrite=overwrite, inputs=[log, layout]) as temporary:
         # No software version, no time: the same log, T and layout give the same bytes.
         figure.savefig(temporary, format="png", dpi=DPI, metadata={"Software": None})
-    titles = tuple(ax.get_title(loc="left") for ax in figure.axes if ax.get_label() == "panel")
-    return View(output, (at_ns - start_ns) / NS_PER_S, duration_s, views, titles)
+    return view
 
 
 # --- what the log says at T -------------------------------------------------------------------
@@ -193,8 +203,8 @@ def _decoded(reader: LogReader, message: LogMessage) -> LogMessage:
 
 # --- the figure -------------------------------------------------------------------------------
 
-def _draw(log: Path, panels: tuple[Panel, ...], moment: _Moment) -> tuple[Any, tuple[PanelView,
-                                                                                      ...]]:
+def _draw(log: Path, panels: tuple[Panel, ...],
+          moment: _Moment) -> tuple[Figure, tuple[PanelView, ...]]:
     import matplotlib.style
     from matplotlib.figure import Figure
 
@@ -225,7 +235,7 @@ def _panel_axes(figure: Any, rect: Rect) -> Any:
     width = rect.width - 2 * PANEL_PAD - AXIS_ROOM[0]
     top = FOOTER + (rect.bottom + rect.height) * height - PANEL_PAD - TITLE_HEIGHT
     axes = figure.add_axes((left, bottom, max(width, 0.01), max(top - bottom, 0.01)),
-                           label="panel")
+                           label=PANEL)
     axes.tick_params(labelsize=6)
     return axes
 
@@ -511,12 +521,12 @@ def _draw_frustum(axes: Any, moment: _Moment, follow: str, topic: str,
                             (0, camera.height))]
     points = np.array([[0.0, 0.0, 0.0, 1.0], *([*p, 1.0] for p in corners)]) @ placed.T
     colour = str(shown.get("color", "#7c6bffff"))
+    # One line: the four edges from the apex (the camera), NaN between them, then the rim.
+    gap = np.full(4, np.nan)
     apex, rim = points[0], points[1:]
-    for corner in rim:
-        axes.plot([apex[0], corner[0]], [apex[1], corner[1]], color=colour, linewidth=1.0,
-                  zorder=7)
-    loop = np.vstack([rim, rim[:1]])
-    axes.plot(loop[:, 0], loop[:, 1], color=colour, linewidth=1.0, zorder=7,
+    strokes = [row for corner in rim for row in (apex, corner, gap)]
+    line = np.vstack([*strokes, rim, rim[:1]])
+    axes.plot(line[:, 0], line[:, 1], color=colour, linewidth=1.0, zorder=7,
               label=f"{topic} frustum ({depth:g} m)")
     extent.add(points[:, 0], points[:, 1])
 
@@ -648,4 +658,4 @@ _DRAWERS: dict[str, PanelDrawer] = {
     PanelKind.PLOT: _draw_plot,
 }
 
-__all__ = ["PanelView", "View", "ViewError", "default_layout", "render_view"]
+__all__ = ["PanelView", "View", "ViewError", "default_layout", "draw_view", "render_view"]

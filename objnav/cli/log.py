@@ -181,7 +181,7 @@ def run_view(args: argparse.Namespace) -> int:
 
     view = render_view(args.log, args.output, at_s=args.at, layout=args.layout,
                        overwrite=args.force)
-    print(f"{view.output}: {args.log} at {view.at_s:.3f} s of {view.duration_s:.3f} s, "
+    print(f"{args.output}: {args.log} at {view.at_s:.3f} s of {view.duration_s:.3f} s, "
           f"{len(view.panels)} panels: {'; '.join(view.titles)}")
     for panel in view.panels:
         for note in panel.notes:
