@@ -48,8 +48,8 @@ class FrameTree:
         return sorted(set(self._parent) | {parent for parent, _ in self._parent.values()})
 
     def _to_root(self, frame: str) -> tuple[str, Matrix]:
-        """The root of ``frame``'s tree and ``frame`` in it (a loop ends the walk where it
-        closes: such a tree has no root, and the frame then reaches only what it passed)."""
+        """The root of ``frame``'s tree and ``frame`` in it (a loop, which no valid tree has,
+        ends the walk where it closes)."""
         matrix = np.eye(4)
         seen = {frame}
         while frame in self._parent:

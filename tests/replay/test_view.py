@@ -184,9 +184,9 @@ def test_bad_input_is_refused_before_anything_is_written(short_sim_log: Path,
         render_view(short_sim_log, out, at_s=9.0)
     not_a_log = tmp_path / "notes.txt"
     not_a_log.write_text("hello\n")
-    with pytest.raises(NotAnMcapError, match="notes.txt"):
+    with pytest.raises(NotAnMcapError, match=r"notes\.txt"):
         render_view(not_a_log, out)
-    with pytest.raises(LayoutError, match="missing.json: no such layout file"):
+    with pytest.raises(LayoutError, match=r"missing\.json: no such layout file"):
         render_view(short_sim_log, out, layout=tmp_path / "missing.json")
     with pytest.raises(OutputIsInputError):
         render_view(short_sim_log, short_sim_log, overwrite=True)
