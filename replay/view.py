@@ -298,6 +298,9 @@ def _draw_image(figure: Any, axes: Any, panel: Panel, moment: _Moment) -> list[s
             notes.append(why)
             continue
         _draw_annotations(figure, axes, moment.latest[drawn].message, pixels.shape[1])
+    # The image's own bounds: annotations reaching past its edges are cut there, as in Foxglove.
+    axes.set_xlim(-0.5, pixels.shape[1] - 0.5)
+    axes.set_ylim(pixels.shape[0] - 0.5, -0.5)
     return notes
 
 

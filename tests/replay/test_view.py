@@ -92,8 +92,11 @@ def test_the_images_are_the_latest_at_t_with_the_detections_drawn(short_sim_log:
     figure, _ = draw_view(short_sim_log, at_s=AT_S)
     colour = panel_axes(figure, "colour (rgb8), detections drawn")
     (shown,) = colour.get_images()
-    assert np.array_equal(shown.get_array(),
-                          c.image_from_msg(latest(short_sim_log, Topic.COLOR_IMAGE, AT_NS)))
+    pixels = c.image_from_msg(latest(short_sim_log, Topic.COLOR_IMAGE, AT_NS))
+    assert np.array_equal(shown.get_array(), pixels)
+    # The panel shows the image's bounds, whatever the labels above the boxes reach past.
+    assert colour.get_xlim() == (-0.5, pixels.shape[1] - 0.5)
+    assert colour.get_ylim() == (pixels.shape[0] - 0.5, -0.5)
     drawn = annotations_from_msg(latest(short_sim_log, Topic.DETECTION_ANNOTATIONS, AT_NS))
     assert drawn, "the short log sees something at 4 s"
     assert sorted(t.get_text() for t in colour.texts) == sorted(d.label for d in drawn)
