@@ -585,8 +585,10 @@ def _draw_raw_messages(figure: Any, axes: Any, panel: Panel, moment: _Moment) ->
         axes.text(0.01, y, block, transform=axes.transAxes, ha="left", va="top", fontsize=7,
                   family="monospace", color="#111111" if k == 0 else "#777777")
         y -= (lines + 0.6) * line_height
-    axes.set_xlabel(f"the latest {len(shown)} {topic} messages up to "
-                    f"{moment.seconds(moment.at_ns):.2f} s, newest first", fontsize=7)
+    count = f"the latest {len(shown)} {topic} messages" if len(shown) > 1 else \
+        f"the one {topic} message"
+    axes.set_xlabel(f"{count} up to {moment.seconds(moment.at_ns):.2f} s, newest first",
+                    fontsize=7)
     return []
 
 

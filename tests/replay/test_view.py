@@ -4,7 +4,10 @@ each panel holding what the log says at T, the same bytes every time, and its er
 from __future__ import annotations
 
 import json
+import os
 import struct
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +89,18 @@ def test_the_same_inputs_give_the_same_bytes_and_another_time_others(short_sim_l
     render_view(short_sim_log, later, at_s=6.0)
     assert first.read_bytes() == second.read_bytes()
     assert first.read_bytes() != later.read_bytes()
+
+
+def test_another_process_with_other_hash_seeds_writes_the_same_bytes(short_sim_log: Path,
+                                                                     tmp_path: Path) -> None:
+    here, there = tmp_path / "here.png", tmp_path / "there.png"
+    render_view(short_sim_log, here, at_s=AT_S)
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONHASHSEED": "7", "PYTHONPATH": str(root)}
+    subprocess.run([sys.executable, "-m", "objnav.cli.main", "log", "view", str(short_sim_log),
+                    "--at", str(AT_S), "-o", str(there)], check=True, env=env, cwd=root,
+                   capture_output=True)
+    assert here.read_bytes() == there.read_bytes()
 
 
 def test_the_images_are_the_latest_at_t_with_the_detections_drawn(short_sim_log: Path) -> None:

@@ -85,6 +85,7 @@ def test_derived_outputs_onto_their_input_are_refused(
         ["corpus", "build", log_copy, "-o", log_copy, "--force"],
         ["model", "rebuild", log_copy, "-o", log_copy, "--force"],
         ["detect", log_copy, "-o", log_copy, "--weights", tmp_path / "w.pt", "--force"],
+        ["log", "view", log_copy, "-o", log_copy, "--force"],
     ]
     for case in cases:
         code, _, err = run(capsys, *case)
