@@ -25,6 +25,7 @@ import json
 import math
 import textwrap
 from collections.abc import Iterable, Mapping
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
@@ -116,10 +117,19 @@ def render_view(log: Path, output: Path, *, at_s: float | None = None,
     layout = layout if layout is not None else default_layout()
     check_output(output, overwrite=overwrite, inputs=[log, layout])
     figure, view = draw_view(log, at_s=at_s, layout=layout)
-    with atomic_path(output, overwrite=overwrite, inputs=[log, layout]) as temporary:
+    with (atomic_path(output, overwrite=overwrite, inputs=[log, layout]) as temporary,
+          _default_style()):
         # No software version, no time: the same log, T and layout give the same bytes.
         figure.savefig(temporary, format="png", dpi=DPI, metadata={"Software": None})
     return view
+
+
+def _default_style() -> AbstractContextManager[None]:
+    """Matplotlib's defaults, not the user's matplotlibrc (whose savefig.bbox, fonts or colours
+    would change the picture): it depends on its inputs alone."""
+    import matplotlib.style
+
+    return matplotlib.style.context("default")
 
 
 # --- what the log says at T -------------------------------------------------------------------
@@ -205,12 +215,10 @@ def _decoded(reader: LogReader, message: LogMessage) -> LogMessage:
 
 def _draw(log: Path, panels: tuple[Panel, ...],
           moment: _Moment) -> tuple[Figure, tuple[PanelView, ...]]:
-    import matplotlib.style
     from matplotlib.figure import Figure
 
     views = []
-    # Matplotlib's defaults, not the user's matplotlibrc: the picture depends on its inputs alone.
-    with matplotlib.style.context("default"):
+    with _default_style():
         figure = Figure(figsize=FIGURE_INCHES, dpi=DPI, facecolor="#f4f4f6")
         for panel in panels:
             axes = _panel_axes(figure, panel.rect)

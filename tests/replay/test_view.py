@@ -91,12 +91,17 @@ def test_the_same_inputs_give_the_same_bytes_and_another_time_others(short_sim_l
     assert first.read_bytes() != later.read_bytes()
 
 
-def test_another_process_with_other_hash_seeds_writes_the_same_bytes(short_sim_log: Path,
-                                                                     tmp_path: Path) -> None:
+def test_another_process_with_other_hash_seeds_and_matplotlibrc_writes_the_same_bytes(
+        short_sim_log: Path, tmp_path: Path) -> None:
     here, there = tmp_path / "here.png", tmp_path / "there.png"
     render_view(short_sim_log, here, at_s=AT_S)
     root = Path(__file__).resolve().parents[2]
-    env = {**os.environ, "PYTHONHASHSEED": "7", "PYTHONPATH": str(root)}
+    config = tmp_path / "mpl"
+    config.mkdir()
+    (config / "matplotlibrc").write_text("savefig.bbox: tight\nfont.size: 20\n"
+                                         "axes.facecolor: red\n")
+    env = {**os.environ, "PYTHONHASHSEED": "7", "PYTHONPATH": str(root),
+           "MPLCONFIGDIR": str(config)}
     subprocess.run([sys.executable, "-m", "objnav.cli.main", "log", "view", str(short_sim_log),
                     "--at", str(AT_S), "-o", str(there)], check=True, env=env, cwd=root,
                    capture_output=True)
