@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from objnav.errors import ObjnavError
 from objnav.messages import convert as c
 from objnav.messages.errors import MessageError
 from objnav.outputs import atomic_path, check_output
@@ -39,7 +40,7 @@ from objnav.paths import datasets_dir
 from replay.errors import ReplayError
 from replay.frame_tree import FrameTree, Matrix, pose_matrix
 from replay.jsonify import to_jsonable
-from replay.layout import Panel, PanelKind, Rect, load_layout
+from replay.layout import LayoutError, Panel, PanelKind, Rect, load_layout
 from replay.reader import LogMessage, LogReader
 
 if TYPE_CHECKING:
@@ -92,7 +93,8 @@ def draw_view(log: Path, *, at_s: float | None = None,
               layout: Path | None = None) -> tuple[Figure, View]:
     """The figure of ``log`` at ``at_s`` seconds from its start (the middle when None), as the
     Foxglove ``layout`` (the shipped one when None) lays it out."""
-    panels = load_layout(layout if layout is not None else default_layout())
+    layout = layout if layout is not None else default_layout()
+    panels = load_layout(layout)
     with LogReader(log) as reader:
         start_ns, end_ns = reader.index.start_ns, reader.index.end_ns
         if not any(t.count for t in reader.topics()):
@@ -105,8 +107,15 @@ def draw_view(log: Path, *, at_s: float | None = None,
                             f"{duration_s:.3f} s from its start)")
         else:
             at_ns = start_ns + round(at_s * NS_PER_S)
-        moment = _read_moment(reader, panels, at_ns)
-        figure, views = _draw(reader.path, panels, moment)
+        try:
+            moment = _read_moment(reader, panels, at_ns)
+            figure, views = _draw(reader.path, panels, moment)
+        except ObjnavError:
+            raise
+        except (AttributeError, TypeError, KeyError, ValueError) as err:
+            # A setting of another shape than Foxglove writes (a number for a topic map ...).
+            raise LayoutError(f"{layout}: a panel setting objnav cannot read "
+                              f"({type(err).__name__}: {err})") from None
     titles = tuple(ax.get_title(loc="left") for ax in figure.axes if ax.get_label() == PANEL)
     return figure, View((at_ns - start_ns) / NS_PER_S, duration_s, views, titles)
 
@@ -168,7 +177,7 @@ def _needs(panels: Iterable[Panel], types: Mapping[str, str]) -> tuple[set[str],
         settings = panel.settings
         if panel.kind == PanelKind.IMAGE:
             mode = settings.get("imageMode", {})
-            latest.add(str(mode.get("imageTopic", "")))
+            latest.add(_image_topic(settings))
             latest.update(t for t, s in mode.get("annotations", {}).items() if s.get("visible"))
         elif panel.kind == PanelKind.THREE_D:
             for topic, shown in settings.get("topics", {}).items():
@@ -268,7 +277,7 @@ def _draw_image(figure: Any, axes: Any, panel: Panel, moment: _Moment) -> list[s
     _no_ticks(axes)
     axes.set_facecolor("#202020")
     mode = panel.settings.get("imageMode", {})
-    topic = str(mode.get("imageTopic", ""))
+    topic = _image_topic(panel.settings)
     why = _missing(moment, topic) if topic else "no image topic in the layout"
     if why is not None:
         return [why]
@@ -310,6 +319,11 @@ def _draw_image(figure: Any, axes: Any, panel: Panel, moment: _Moment) -> list[s
     axes.set_xlim(-0.5, pixels.shape[1] - 0.5)
     axes.set_ylim(pixels.shape[0] - 0.5, -0.5)
     return notes
+
+
+def _image_topic(settings: Mapping[str, Any]) -> str:
+    """The topic of an Image panel (older Foxglove layouts name it ``cameraTopic``)."""
+    return str(settings.get("imageMode", {}).get("imageTopic") or settings.get("cameraTopic", ""))
 
 
 def _rgba(colour: Any) -> tuple[float, float, float, float]:

@@ -200,6 +200,28 @@ def test_a_log_of_other_topics_draws_empty_panels_with_notes(tmp_path: Path) -> 
     assert "no /map in the log" in notes["3D!scene"]
 
 
+def test_another_layout_gives_another_picture_of_its_own_panels(short_sim_log: Path,
+                                                                tmp_path: Path) -> None:
+    layout = tmp_path / "mine.json"
+    layout.write_text(json.dumps({
+        "configById": {"Image!a": {"cameraTopic": "/camera/depth/image_raw",
+                                   "foxglovePanelTitle": "depth, grey"},
+                       "Map!b": {}},
+        "layout": {"direction": "column", "first": "Image!a", "second": "Map!b"}}))
+    figure, view = draw_view(short_sim_log, at_s=AT_S, layout=layout)
+    assert view.titles == ("depth, grey", "Map!b")
+    assert [p.notes for p in view.panels] == [(), ("a Map panel: not drawn by objnav",)]
+    (image,) = panel_axes(figure, "depth, grey").get_images()
+    assert image.get_cmap().name == "gray"  # no colour map in its settings
+    assert np.array_equal(image.get_array(),
+                          c.image_from_msg(latest(short_sim_log, Topic.DEPTH_IMAGE, AT_NS)))
+    broken = tmp_path / "broken.json"
+    broken.write_text(json.dumps({"configById": {"Image!a": {"imageMode": 3}},
+                                  "layout": "Image!a"}))
+    with pytest.raises(LayoutError, match=r"broken\.json: a panel setting objnav cannot read"):
+        draw_view(short_sim_log, layout=broken)
+
+
 def test_bad_input_is_refused_before_anything_is_written(short_sim_log: Path,
                                                           tmp_path: Path) -> None:
     out = tmp_path / "view.png"
