@@ -1,4 +1,4 @@
-"""`objnav log doctor | recover | cat`: check, repair and print logs."""
+"""`objnav log doctor | recover | cat | view`: check, repair, print and draw logs."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ ABSOLUTE_TIME_S = 1e9
 
 
 def register(commands: Any) -> None:
-    parser = commands.add_parser("log", help="check, repair and print logs",
+    parser = commands.add_parser("log", help="check, repair, print and draw logs",
                                  description="Tools for one log file.")
     tools = parser.add_subparsers(dest="log_command", metavar="TOOL",
                                   parser_class=type(parser))
