@@ -644,7 +644,10 @@ def _draw_plot(figure: Any, axes: Any, panel: Panel, moment: _Moment) -> list[st
         path = str(entry.get("value", ""))
         topic, fields = _plot_topic(path, moment.types)
         if topic is None:
-            notes.append(f"no topic of {path} in the log")
+            # Topic names may hold dots; the path's first part is what the user will look for.
+            missing = f"no {path.split('.')[0] or path} in the log"
+            if missing not in notes:
+                notes.append(missing)
             continue
         by_header = entry.get("timestampMethod") == "headerStamp"
         times, values = [], []

@@ -198,6 +198,11 @@ def test_a_log_of_other_topics_draws_empty_panels_with_notes(tmp_path: Path) -> 
     assert notes["RawMessages!decision"] == ("no /decision in the log",)
     assert notes["Plot!cmd_vel"] == ()
     assert "no /map in the log" in notes["3D!scene"]
+    bare = tmp_path / "bare.mcap"
+    with LogWriter(bare) as writer:
+        writer.write("/other", c.twist_to_msg(c.Velocity(0.1, 0.0)), log_time_ns=10**18)
+    notes = {p.panel_id: p.notes for p in render_view(bare, tmp_path / "bare.png").panels}
+    assert notes["Plot!cmd_vel"] == ("no /cmd_vel in the log",)
 
 
 def test_another_layout_gives_another_picture_of_its_own_panels(short_sim_log: Path,
