@@ -45,6 +45,7 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.perception.detector import CameraFrame, DetectorKind
 from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
+from objnav.policy.base import LATEST_SEARCH, SearchRevision
 from objnav.semantic.model import SemanticModel
 from objnav.slam import SlamConfig
 from replay.errors import ReplayError
@@ -124,6 +125,8 @@ class RealRunConfig:
     # The camera mount in full (base_T_camera, row-major 4x4) when it came from TF; the
     # height and pitch above are its summary.
     mount_matrix: tuple[float, ...] = ()
+    # How the strategy searches and approaches the target (objnav.policy.base.SearchRevision).
+    search_revision: SearchRevision = LATEST_SEARCH
 
     def __post_init__(self) -> None:
         if not self.target:
@@ -160,6 +163,9 @@ class RealRunConfig:
             values["node_settings"] = tuple((str(k), str(v))
                                             for k, v in values.get("node_settings", ()))
             values["mount_matrix"] = tuple(float(v) for v in values.get("mount_matrix", ()))
+            # Brains replayed before the search revisions searched as the first one.
+            values["search_revision"] = SearchRevision(
+                values.get("search_revision", SearchRevision.ORIGINAL))
             return cls(**values)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
             raise ReplayError(f"{origin}: not a real-run configuration: {err}") from None
@@ -407,7 +413,8 @@ def real_brain(config: RealRunConfig, model: SemanticModel | None, detector: Any
         raise ReplayError(f"strategy {config.strategy.value} needs a semantic model")
     try:
         policy = make_policy(config.strategy, PolicyConfig(
-            target=config.target, model=model, robot_radius_m=config.robot_radius_m),
+            target=config.target, model=model, robot_radius_m=config.robot_radius_m,
+            search_revision=config.search_revision),
             np.random.default_rng(config.seed))
         slam, mapping = node_configs(config)
     except ObjnavError as err:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
@@ -40,6 +41,21 @@ class GroundTruth:
                 math.remainder(start_yaw + yaw, 2 * math.pi))
 
 
+class SearchRevision(IntEnum):
+    """How the strategies search and approach, by revision: a log records the one it ran with
+    (its configuration lacking it: ORIGINAL), so that it replays as it was."""
+
+    ORIGINAL = 0
+    # The last metre chosen on the map before the first try (a free cell 0.4-0.9 m from the
+    # target with a line of sight to it, objnav.policy.approach), creeps that end on no
+    # progress; the decision node's bookkeeping without wasted turns and detours; frontier
+    # search's last resort the nearest frontier, its weights tuned.
+    SIDES_FIRST = 1
+
+
+LATEST_SEARCH = SearchRevision.SIDES_FIRST
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     target: str
@@ -54,6 +70,7 @@ class PolicyConfig:
     stop_distance_m: float = 0.45
     # The target counts as reached when it is in view and this close (depth).
     arrive_distance_m: float = 0.8
+    search_revision: SearchRevision = LATEST_SEARCH
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
-from objnav.policy.base import Action, Observation, PolicyConfig
+from objnav.policy.base import Action, Observation, PolicyConfig, SearchRevision
 from objnav.policy.exploration import (
     Frontier,
     FrontierGrid,
@@ -45,6 +45,7 @@ STUCK_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
 GIVEN_UP_NS = 60_000_000_000
 FRONTIER_CLASS = "frontier"
+LAST_RESORT = "nearest frontier"
 # Added to a class's share of a room type's images: a class never seen in a type's training
 # images does not rule the type out.
 ROOM_SMOOTHING = 0.02
@@ -287,9 +288,31 @@ class SemanticFrontierSearch:
         if self._evaluated_at is None or observation.stamp_ns - self._evaluated_at >= EVALUATE_NS:
             self._evaluated_at = observation.stamp_ns
             decision = self._choose_goal(observation, self.candidates(observation, grid))
+        if self._goal is None and self.config.search_revision >= SearchRevision.SIDES_FIRST:
+            decision = self._last_resort(observation, grid) or decision
         if self._goal is None:  # the map may be wrong somewhere: random moves until it changes
             return self._wander(observation, "no frontier or related object left", decision)
         return self._go(observation, self._goal, decision)
+
+    def _last_resort(self, observation: Observation, grid: FrontierGrid) -> Decision | None:
+        """No candidate left (the frontiers given up, too small, off the map's reach): the
+        nearest frontier of any size, as the crow flies, those not given up lately first and
+        never the one given up last (SearchRevision.SIDES_FIRST; before it, random moves)."""
+        window = known_window(grid)
+        frontiers = find_frontiers(grid, 1, window) if window is not None else []
+        ox, oy = observation.odom.pose.position[:2]
+        last = self._given_up[-1][1:] if self._given_up else None
+        options = [(self._ruled_out(observation.stamp_ns, *f.goal),
+                    math.hypot(f.goal[0] - ox, f.goal[1] - oy), f.goal) for f in frontiers
+                   if last is None or math.dist(f.goal, last) >= self.weights.given_up_m]
+        if not options:
+            return None
+        _, distance, (gx, gy) = min(options)
+        self._goal = _Goal(_Kind.FRONTIER, gx, gy, 0.0, LAST_RESORT, blind=True)
+        self._phase, self._progress, self._unreachable = _Phase.GO, None, 0
+        return self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
+                            f"no frontier or related object left: the {LAST_RESORT}, "
+                            f"{distance:.1f} m away", [])
 
     def _look(self, observation: Observation) -> Action | None:
         """Turning a full circle (at the start, at objects reached); None once done."""
@@ -321,7 +344,8 @@ class SemanticFrontierSearch:
             else:
                 current.score, current.x, current.y = same.score, same.x, same.y
         if not candidates:
-            self._goal = None
+            if self._goal is None or self._goal.label != LAST_RESORT:  # kept while nothing else
+                self._goal = None
             return None
         best = candidates[0][1]
         if current is not None and (best is current or best.score <= current.score

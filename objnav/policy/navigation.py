@@ -11,9 +11,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from objnav.mapping.grid import MapGrid
-from objnav.messages.convert import Velocity
+from objnav.messages.convert import Detection, Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
-from objnav.policy.base import Observation, PolicyConfig, approach, best_of_class, steer
+from objnav.policy.approach import Spot, approach_spots
+from objnav.policy.base import (
+    Observation,
+    PolicyConfig,
+    SearchRevision,
+    approach,
+    best_of_class,
+    steer,
+)
 from objnav.policy.exploration import DepthMap, FrontierGrid, travel_field
 from objnav.policy.memory import ObjectMemory
 
@@ -31,6 +39,21 @@ AT_ZONE_M = 0.15
 # nearer cell or only a detour.
 CREEP_M = 1.6
 CREEP_NS = 20_000_000_000
+# SearchRevision.SIDES_FIRST (SpotApproach): how close to the approach spot counts as there; the
+# spot chosen again this often while the robot drives to it (the map grows as it nears) and kept
+# unless another is cheaper by SWITCH_GAIN_M, or at once when the target's estimate moved
+# MOVED_M; at the spot, facing the target (within FACING_RAD) without CREEP_PROGRESS_M closer in
+# CREEP_STALL_NS, driving there without 0.2 m closer in DRIVE_STALL_NS, or UNREACHABLE_PLANS
+# plans in a row without a path, and the spot is given up for the next.
+SPOT_REACHED_M = 0.2
+CHOOSE_NS = 1_000_000_000
+SWITCH_GAIN_M = 0.5
+MOVED_M = 0.3
+FACING_RAD = 0.3
+CREEP_PROGRESS_M = 0.05
+CREEP_STALL_NS = 3_000_000_000
+DRIVE_STALL_NS = 8_000_000_000
+UNREACHABLE_PLANS = 3
 # Not moved for this long, whatever the commands (turning to and fro in a doorway): back off.
 WEDGED_NS = 10_000_000_000
 # Paths keep at least this much further from obstacles than the robot's radius; beyond it the
@@ -169,6 +192,8 @@ class TargetStep:
     instance_id: int
     # Set on the step the rule takes over (the strategy publishes a decision then).
     reason: str | None = None
+    # An approach side chosen or given up at this step (published as a decision too).
+    note: str | None = None
 
 
 class TargetRule:
@@ -191,6 +216,8 @@ class TargetRule:
         self._creep_since: int | None = None
         self._no_creep_until = 0
         self._side = _SideApproach()
+        self._spots = (SpotApproach(config, navigator)
+                       if config.search_revision >= SearchRevision.SIDES_FIRST else None)
 
     @property
     def creeping(self) -> bool:
@@ -227,6 +254,14 @@ class TargetRule:
         if not self.engaged:
             self.engaged = True
             reason = "target in view" if target is not None else "target remembered"
+        if self._spots is not None:
+            at = (remembered.x, remembered.y) if remembered is not None else None
+            velocity = self._spots.act(observation, target, at)
+            instance = (remembered.instance_id if remembered is not None else
+                        int(target.instance_id) if target is not None
+                        and target.instance_id.isdigit() else -1)
+            notes = self._spots.take_notes()
+            return TargetStep(velocity, instance, reason, "; ".join(notes) if notes else None)
         if target is not None:
             instance = int(target.instance_id) if target.instance_id.isdigit() else -1
             depth = target.position[2] if target.position is not None else math.inf
@@ -319,3 +354,148 @@ def side_spot(grid: FrontierGrid, start: tuple[float, float], target: tuple[floa
         return None
     best = int(np.argmin(np.where(ok, travel.distance, np.inf)))
     return float(gx.flat[best]), float(gy.flat[best])
+
+
+@dataclass
+class _Progress:
+    """When the robot last got ``step_m`` closer to something."""
+
+    step_m: float
+    since: int = 0
+    best: float = math.inf
+
+    def stalled_ns(self, stamp_ns: int, distance: float) -> int:
+        """How long (ns) since the last progress, ``distance`` being the current distance."""
+        if not math.isfinite(self.best) or distance < self.best - self.step_m:
+            self.since, self.best = stamp_ns, distance
+        return stamp_ns - self.since
+
+    def reset(self) -> None:
+        self.best = math.inf
+
+
+class SpotApproach:
+    """The target rule of SearchRevision.SIDES_FIRST, once the target's position is known: to
+    the approach spot chosen on the map (objnav.policy.approach), there turned to the target and
+    creeping at it by sight while that brings it closer; a spot that stops bringing the robot
+    closer (or has no path) is given up for the next cheapest at once. Until the map shows the
+    ring round the target (seen from afar), toward the target along the map."""
+
+    def __init__(self, config: PolicyConfig, navigator: Navigator) -> None:
+        self.config = config
+        self.navigator = navigator
+        self.spot: Spot | None = None
+        self.at_spot = False
+        self.tried: list[tuple[float, float]] = []
+        self._chosen_at: int | None = None
+        self._chosen_for: tuple[float, float] | None = None
+        self._unreachable = 0
+        self._creep = _Progress(CREEP_PROGRESS_M)
+        self._drive = _Progress(0.2)
+        self._facing_since: int | None = None
+        self._notes: list[str] = []
+
+    def take_notes(self) -> list[str]:
+        """The spots chosen and given up since the last call."""
+        notes, self._notes = self._notes, []
+        return notes
+
+    def _choose(self, observation: Observation, target: tuple[float, float]) -> None:
+        """Keep the spot or choose one: on the first call, when the target's estimate moved,
+        every CHOOSE_NS while driving to the spot, after one was given up."""
+        moved = self._chosen_for is not None and math.dist(self._chosen_for, target) > MOVED_M
+        due = (self._chosen_at is None or moved
+               or (not self.at_spot and observation.stamp_ns - self._chosen_at >= CHOOSE_NS))
+        grid = self.navigator.grid
+        if not due or not isinstance(grid, DepthMap | MapGrid):  # needs what was seen free
+            return
+        ox, oy = observation.odom.pose.position[:2]
+        spots = approach_spots(grid, (ox, oy), target, self.tried, self.config.robot_radius_m,
+                               CLEARANCE_M)
+        if not spots and self.tried:
+            # Every side tried: the map or the estimate may have changed since; again from all.
+            self.tried.clear()
+            spots = approach_spots(grid, (ox, oy), target, self.tried,
+                                   self.config.robot_radius_m, CLEARANCE_M)
+        self._chosen_at, self._chosen_for = observation.stamp_ns, target
+        current = self.spot
+        if current is not None and not moved and spots:
+            same = min(spots, key=lambda s: (math.hypot(s.x - current.x, s.y - current.y), s.cost))
+            if (math.hypot(same.x - current.x, same.y - current.y) <= 0.1
+                    and same.cost <= spots[0].cost + SWITCH_GAIN_M):
+                return
+        best = spots[0] if spots else None
+        if best == current:
+            return
+        self.spot, self.at_spot, self._unreachable = best, False, 0
+        self._creep.reset()
+        self._drive.reset()
+        if best is not None:
+            self._notes.append(f"approach side: {best.x:.2f}, {best.y:.2f} "
+                               f"({best.cost:.1f} m, sees the target)")
+
+    def _give_up(self, why: str) -> Velocity:
+        assert self.spot is not None
+        self.tried.append((self.spot.x, self.spot.y))
+        self._notes.append(f"approach side {self.spot.x:.2f}, {self.spot.y:.2f} given up: {why}")
+        self.spot, self.at_spot, self._chosen_at = None, False, None
+        return Velocity()
+
+    def act(self, observation: Observation, seen: Detection | None,
+            target: tuple[float, float] | None) -> Velocity:
+        """The step toward the target: ``seen`` its detection in view (or None), ``target`` its
+        remembered position (None while no view of it had depth)."""
+        config = self.config
+        if target is None:
+            assert seen is not None
+            return approach(seen, observation, config)
+        self._choose(observation, target)
+        spot, stamp = self.spot, observation.stamp_ns
+        if spot is None:
+            return self._without_spot(observation, seen, target)
+        if not self.at_spot:
+            distance = distance_to(observation, spot.x, spot.y)
+            if distance >= SPOT_REACHED_M:
+                navigator = self.navigator
+                if navigator.status is PlanStatus.UNREACHABLE:
+                    self._unreachable += 1
+                    navigator.status = PlanStatus.OK  # counted once per plan
+                if self._unreachable >= UNREACHABLE_PLANS:
+                    return self._give_up("no path there")
+                if self._drive.stalled_ns(stamp, distance) > DRIVE_STALL_NS:
+                    return self._give_up("no progress driving there")
+                return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2)
+            self.at_spot, self._facing_since = True, None
+            self._creep.reset()
+        # There: turn to the target, then creep at it by sight while that brings it closer.
+        bearing = bearing_to(observation, *target)
+        if abs(bearing) > FACING_RAD or seen is None:
+            self._creep.reset()
+            if abs(bearing) <= FACING_RAD:  # facing where it was, and it is not in view
+                if self._facing_since is None:
+                    self._facing_since = stamp
+                if stamp - self._facing_since > CREEP_STALL_NS:
+                    return self._give_up("the target is not in view from there")
+            turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
+            return Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing))
+        self._facing_since = None
+        depth = seen.position[2] if seen.position is not None else distance_to(observation, *target)
+        if self._creep.stalled_ns(stamp, depth) > CREEP_STALL_NS:
+            return self._give_up("no progress creeping at it")
+        return approach(seen, observation, config)
+
+    def _without_spot(self, observation: Observation, seen: Detection | None,
+                      target: tuple[float, float]) -> Velocity:
+        """No spot on the map (the ring round the target not seen yet): toward the target along
+        the map, by sight once it is near and in view; remembered near but not in view, turn
+        round to find it."""
+        config = self.config
+        if seen is not None:
+            depth = seen.position[2] if seen.position is not None else math.inf
+            if depth <= APPROACH_M:
+                return approach(seen, observation, config)
+        elif distance_to(observation, *target) < TARGET_HERE_M:
+            bearing = bearing_to(observation, *target)
+            turn = bearing if abs(bearing) > 0.15 else 1.0  # faced it and it is not there: look
+            return Velocity(0.0, math.copysign(config.max_angular_rps * 0.6, turn))
+        return self.navigator.drive_to(observation, *target, 0.5)

@@ -16,7 +16,14 @@ import numpy.typing as npt
 from scipy import ndimage
 
 from objnav.messages.convert import Decision, DecisionMode, Pose, Velocity
-from objnav.policy.base import Action, GroundTruth, Observation, PolicyConfig, steer
+from objnav.policy.base import (
+    Action,
+    GroundTruth,
+    Observation,
+    PolicyConfig,
+    SearchRevision,
+    steer,
+)
 from objnav.policy.errors import PolicyError
 from objnav.policy.navigation import Navigator
 
@@ -36,6 +43,12 @@ FIT_INLIER_M = 0.3
 FIT_DAMPING = 5.0
 FIT_MAX_STEP_M = 0.05
 FIT_MAX_TURN = 0.02
+# SearchRevision.SIDES_FIRST: the goal zone holds only cells that see the target (the line from
+# the cell to it crosses no obstacle but what the target stands on); in the zone and facing the
+# target this long with the episode going on (the target not in view from there after all), the
+# cells within GIVE_UP_M of the robot leave the zone.
+FACING_NS = 3_000_000_000
+GIVE_UP_M = 0.4
 
 
 def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
@@ -47,6 +60,34 @@ def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
     u = np.abs(cos * lx + sin * ly) - sx / 2
     v = np.abs(-sin * lx + cos * ly) - sy / 2
     return np.asarray(np.hypot(np.maximum(u, 0), np.maximum(v, 0)))
+
+
+def visible_cells(truth: GroundTruth, gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
+                  near: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """Which of the cells ``near`` (cell centres ``gx``, ``gy``) see a target: the line from the
+    cell to the target's centre crosses no obstacle cell but those of the obstacles under or
+    touching the target (the table it stands on)."""
+    seeing = np.zeros(near.shape, dtype=bool)
+    if truth.obstacles is None or not near.any():
+        return near.copy()
+    res = truth.resolution
+    labels, _ = ndimage.label(truth.obstacles, structure=np.ones((3, 3), dtype=bool))
+    rows, cols = np.nonzero(near)
+    for box in truth.targets:
+        touching = truth.obstacles & (distance_to_box(gx, gy, box) <= res)
+        support = np.isin(labels, np.unique(labels[touching]))
+        blocking = truth.obstacles & ~support
+        cx, cy = box[0], box[1]
+        x0, y0 = gx[rows, cols], gy[rows, cols]
+        count = max(2, math.ceil(float(np.hypot(cx - x0, cy - y0).max()) / (res / 2)) + 1)
+        along = np.linspace(0.0, 1.0, count)[None, :]
+        sr = np.floor((y0[:, None] + along * (cy - y0)[:, None] - truth.origin[1]) / res).astype(np.intp)
+        sc = np.floor((x0[:, None] + along * (cx - x0)[:, None] - truth.origin[0]) / res).astype(np.intp)
+        inside = (sr >= 0) & (sr < blocking.shape[0]) & (sc >= 0) & (sc < blocking.shape[1])
+        hit = np.zeros(sr.shape, dtype=bool)
+        hit[inside] = blocking[sr[inside], sc[inside]]
+        seeing[rows, cols] |= ~hit.any(axis=1)
+    return seeing
 
 
 class SceneLocaliser:
@@ -114,6 +155,8 @@ class OracleSearch:
         self.config = config
         self.truth = config.ground_truth
         self._rng = rng  # unused: the oracle is deterministic; kept for the common signature
+        self._sides = config.search_revision >= SearchRevision.SIDES_FIRST
+        self._excluded = np.zeros(self.truth.free.shape, dtype=bool)  # zone cells given up
         self._travel, self._zone = self._travel_time(self.truth)
         if not np.isfinite(self._travel).any():
             raise PolicyError(f"the oracle finds no free cell within reach of a {config.target}")
@@ -122,6 +165,7 @@ class OracleSearch:
         self._sequence = 0
         self._started = False
         self._arrived = False
+        self._facing_since: int | None = None
 
     @property
     def name(self) -> str:
@@ -144,9 +188,16 @@ class OracleSearch:
         # keep MARGIN_M more than its radius off obstacles wherever the scene allows.
         zone = np.zeros_like(truth.free)
         passable = truth.free
-        for passable in (truth.free & (clearance > MARGIN_M), truth.free):
-            for reach in (truth.success_radius_m - ZONE_MARGIN_M, truth.success_radius_m):
-                zone = passable & (near <= reach)
+        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m) & ~self._excluded
+                  if self._sides else None)
+        for sees in (seeing, None) if seeing is not None else (None,):
+            for passable in (truth.free & (clearance > MARGIN_M), truth.free):
+                for reach in (truth.success_radius_m - ZONE_MARGIN_M, truth.success_radius_m):
+                    zone = passable & (near <= reach)
+                    if sees is not None:
+                        zone &= sees
+                    if zone.any():
+                        break
                 if zone.any():
                     break
             if zone.any():
@@ -164,6 +215,24 @@ class OracleSearch:
         filled = np.ma.filled(travel, np.inf).astype(np.float64)
         filled[zone] = 0.0
         return filled, zone
+
+    def _gave_up_here(self, stamp_ns: int, x: float, y: float) -> bool:
+        """Facing the target in the zone for FACING_NS and the episode still going on: the zone
+        near here is given up (True), the travel times computed again."""
+        if self._facing_since is None:
+            self._facing_since = stamp_ns
+        if stamp_ns - self._facing_since <= FACING_NS:
+            return False
+        self._facing_since = None
+        t = self.truth
+        rows, cols = t.free.shape
+        ys = t.origin[1] + (np.arange(rows) + 0.5) * t.resolution
+        xs = t.origin[0] + (np.arange(cols) + 0.5) * t.resolution
+        self._excluded |= np.hypot(xs[None, :] - x, ys[:, None] - y) < GIVE_UP_M
+        travel, zone = self._travel_time(t)
+        if np.isfinite(travel).any():
+            self._travel, self._zone, self._arrived = travel, zone, False
+        return True
 
     def _cell(self, x: float, y: float) -> tuple[int, int]:
         t = self.truth
@@ -268,7 +337,13 @@ class OracleSearch:
                 decision = self._decide(observation, DecisionMode.STOP,
                                         f"within reach of the {config.target}: facing it", target)
             if abs(bearing) <= FACING_RAD:
+                if self._sides and self._gave_up_here(observation.stamp_ns, x, y):
+                    decision = self._decide(
+                        observation, DecisionMode.APPROACH_TARGET,
+                        f"the {config.target} is not in view from here: another side", target)
+                    return Action(Velocity(), decision, plan)
                 return Action(Velocity(), decision, plan)
+            self._facing_since = None
             turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
             return Action(Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing)), decision, plan)
         waypoint = self._next_point(x, y)

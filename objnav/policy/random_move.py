@@ -24,7 +24,7 @@ from scipy import ndimage
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
-from objnav.policy.base import Observation, PolicyConfig
+from objnav.policy.base import Observation, PolicyConfig, SearchRevision
 from objnav.policy.exploration import FrontierGrid, known_window, travel_field
 from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, wrap
 from objnav.policy.random_search import RandomSearch
@@ -52,6 +52,9 @@ class RandomMoveWeights:
     # A full turn at each goal reached: the camera sees 60 degrees, and a doorway beside the
     # way there stays off the map until the robot looks at it.
     look_on_arrival: bool = True
+    # SearchRevision.SIDES_FIRST: ... but not where the map shows nothing unknown within this
+    # distance (the turn would show what the camera has seen already).
+    look_unknown_m: float = 2.5
     given_up_m: float = 1.0
 
 
@@ -156,7 +159,8 @@ class RandomMoves:
             self._failures = 0 if arrived else self._failures + 1
             if not arrived:
                 self._given_up.append((observation.stamp_ns, *self._goal))
-        if not self._looked or (arrived and self.weights.look_on_arrival):
+        if not self._looked or (arrived and self.weights.look_on_arrival
+                                and self._unseen_near(observation)):
             why = "looking around first" if not self._looked else "there: looking around"
             self._looked = True
             self._kind, self._goal, self._turned, self._last_yaw = MoveKind.LOOK, None, 0.0, None
@@ -170,6 +174,28 @@ class RandomMoves:
             self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
             return Move(MoveKind.HEADING, f"{why}: random heading")
         return self._go_to(*drawn)
+
+    def _unseen_near(self, observation: Observation) -> bool:
+        """Whether a turn here could show something new: before SearchRevision.SIDES_FIRST
+        always; since, when the map has unknown cells within look_unknown_m of the robot."""
+        if self.config.search_revision < SearchRevision.SIDES_FIRST:
+            return True
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        x, y = observation.odom.pose.position[:2]
+        reach = self.weights.look_unknown_m
+        res, origin = grid.resolution, grid.origin
+        r0, r1 = (max(0, math.floor((y - reach - origin) / res)),
+                  min(grid.cells, math.floor((y + reach - origin) / res) + 1))
+        c0, c1 = (max(0, math.floor((x - reach - origin) / res)),
+                  min(grid.cells, math.floor((x + reach - origin) / res) + 1))
+        if r0 >= r1 or c0 >= c1:
+            return True
+        ys = origin + (np.arange(r0, r1) + 0.5) * res
+        xs = origin + (np.arange(c0, c1) + 0.5) * res
+        within = np.hypot(xs[None, :] - x, ys[:, None] - y) <= reach
+        unknown = ~(grid.free_cells[r0:r1, c0:c1] | grid.occupied_cells[r0:r1, c0:c1])
+        return bool((unknown & within).any())
 
     def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0

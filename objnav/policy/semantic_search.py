@@ -17,12 +17,16 @@ from enum import Enum
 import numpy as np
 
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
-from objnav.policy.base import Action, Observation, PolicyConfig
+from objnav.planning import PlanStatus
+from objnav.policy.base import Action, Observation, PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory, Remembered
 from objnav.policy.navigation import Navigator, TargetRule, wrap
 from objnav.policy.random_move import MoveKind, RandomMoves, RandomMoveWeights
 
 STUCK_NS = 6_000_000_000
+# SearchRevision.SIDES_FIRST: an object the planner finds no path to this many times in a row is
+# given up (it was driven at until STUCK_NS without progress before).
+UNREACHABLE_PLANS = 3
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,9 @@ class SemanticWeights:
     min_relatedness: float = 0.15  # less related objects are not worth a detour
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     arrive_m: float = 0.9
+    # SearchRevision.SIDES_FIRST: objects this close to one reached count as visited with it
+    # (the turn there shows them too: not each worth a detour and a turn of its own).
+    looked_at_m: float = 1.2
     random_move: RandomMoveWeights = field(default_factory=RandomMoveWeights)
 
 
@@ -57,6 +64,7 @@ class SemanticSearch:
         self._look_turned = 0.0
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
+        self._unreachable = 0
         self._sequence = 0
 
     @property
@@ -111,6 +119,17 @@ class SemanticSearch:
             self._progress = (observation.stamp_ns, distance)
             return False
         return observation.stamp_ns - self._progress[0] > STUCK_NS
+
+    def _unreachable_again(self) -> bool:
+        """SearchRevision.SIDES_FIRST: the latest plans to the goal found no path
+        UNREACHABLE_PLANS times in a row."""
+        if self.config.search_revision < SearchRevision.SIDES_FIRST:
+            return False
+        navigator = self._navigator
+        if navigator.status is PlanStatus.UNREACHABLE:
+            self._unreachable += 1
+            navigator.status = PlanStatus.OK  # counted once per plan
+        return self._unreachable >= UNREACHABLE_PLANS
 
     def act(self, observation: Observation) -> Action:
         self._navigator.observe(observation)
@@ -172,7 +191,7 @@ class SemanticSearch:
         if switch:
             previous = self._goal if self._phase is _Phase.GO else None
             self._phase, self._goal, self._goal_score = _Phase.GO, memory, score
-            self._progress = None
+            self._progress, self._unreachable = None, 0
             self._explorer.interrupt()
             reason = (f"most related object: {memory.class_name} "
                       f"(relatedness {self._relatedness(memory.class_name):.2f})"
@@ -182,8 +201,19 @@ class SemanticSearch:
         goal = self._goal
         assert goal is not None
         distance = math.hypot(goal.x - ox, goal.y - oy)
-        if distance < self.weights.arrive_m or self._stuck(observation, distance):
+        if (distance < self.weights.arrive_m or self._unreachable_again()
+                or self._stuck(observation, distance)):
             goal.visited = True
+            arrived_at = distance < self.weights.arrive_m
+            if self.config.search_revision >= SearchRevision.SIDES_FIRST:
+                if not arrived_at:  # it got nowhere new: nothing to look round at
+                    self._phase, self._goal = _Phase.EXPLORE, None
+                    return Action(Velocity(), self._decide(
+                        observation, DecisionMode.APPROACH_RELATED,
+                        f"cannot reach {goal.class_name}: choosing again", candidates))
+                for other in self._memory:
+                    if math.hypot(other.x - ox, other.y - oy) < self.weights.looked_at_m:
+                        other.visited = True
             self._phase, self._look_turned, self._last_yaw = _Phase.LOOK, 0.0, None
             arrived = self._decide(observation, DecisionMode.LOOK_AROUND,
                                    f"at {goal.class_name}: turning around for better candidates"

@@ -37,6 +37,7 @@ from objnav.policy import (
     Strategy,
     make_policy,
 )
+from objnav.policy.base import LATEST_SEARCH, SearchRevision
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
@@ -96,6 +97,8 @@ class EpisodeConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
+    # How the strategies search and approach the target (objnav.policy.base.SearchRevision).
+    search_revision: SearchRevision = LATEST_SEARCH
     # The TF tree (/tf, /tf_static, /ground_truth/tf, REP 105 frame names) and the detections
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True
@@ -129,6 +132,9 @@ class EpisodeConfig:
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.
             localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))
+            # Their strategies searched as before the search revisions.
+            values["search_revision"] = SearchRevision(
+                values.get("search_revision", SearchRevision.ORIGINAL))
             values.setdefault("mapping", False)
             # Nor had they a TF tree or annotations; their camera frame was "camera".
             values.setdefault("publish_tf", False)
@@ -300,7 +306,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
         policy = make_policy(config.strategy, PolicyConfig(
             target=config.target, model=model, ground_truth=truth,
             max_linear_mps=config.robot.max_linear_mps,
-            max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
+            max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m,
+            search_revision=config.search_revision),
             np.random.default_rng(policy_seed))
     except PolicyError as err:
         raise SimError(f"strategy {config.strategy.value}: {err}") from None

@@ -1,0 +1,108 @@
+"""The last metre (SearchRevision.SIDES_FIRST): the approach side chosen on the map before the
+first try, and a creep given up on lack of progress, not after a fixed time."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from objnav.mapping.grid import OCCUPIED
+from objnav.policy.approach import APPROACH_FAR_M, APPROACH_NEAR_M, approach_spots, line_of_sight
+from objnav.policy.base import PolicyConfig, SearchRevision
+from objnav.policy.memory import ObjectMemory
+from objnav.policy.navigation import CLEARANCE_M, CREEP_STALL_NS, Navigator, TargetRule
+from tests.objnav.policy.observations import map_grid, observe, room
+
+# A 6 m x 6 m room (corner at 0, 0); a table (grown by the robot's radius) from x 1.0 to 2.6,
+# y 2.6 to 3.4, the cup at its east end; a chair (grown) south of the table's east half, a
+# free gap of 0.1 m between them.
+TARGET = (2.3, 3.0)
+
+
+def table_room() -> np.ndarray:
+    cells = room(6.0, 6.0)
+    cells[52:68, 20:52] = OCCUPIED  # the table
+    cells[40:50, 36:52] = OCCUPIED  # the chair: x 1.8 to 2.6, y 2.0 to 2.5
+    return cells
+
+
+def crosses_the_chair(x: float, y: float) -> bool:
+    for k in range(101):
+        px, py = x + (TARGET[0] - x) * k / 100, y + (TARGET[1] - y) * k / 100
+        if 1.85 <= px <= 2.55 and 2.05 <= py <= 2.45:  # clear of its edge cells
+            return True
+    return False
+
+
+def test_a_line_into_what_the_target_stands_on_sees_it_one_through_something_else_does_not() -> None:
+    grid = map_grid(table_room(), 0.0, 0.0)
+    xs, ys = np.array([3.1, 2.3, 2.3, 2.3]), np.array([3.0, 3.8, 1.8, 2.55])
+    visible, inside = line_of_sight(grid.occupied_cells, grid.origin, grid.resolution, xs, ys, TARGET)
+    # East: into the table's end only; north: across the table's edge; south, beyond the chair:
+    # through the chair, the gap, the table; in the gap itself: the table only.
+    assert visible.tolist() == [True, True, False, True]
+    assert 0.1 <= inside[0] <= 0.25  # 2.6 - 2.45 (the core round the target is not read)
+    assert 0.1 <= inside[1] <= 0.3
+
+
+def test_the_approach_side_is_chosen_before_the_first_try() -> None:
+    grid = map_grid(table_room(), 0.0, 0.0)
+    start = (2.2, 1.0)  # south of the chair
+    spots = approach_spots(grid, start, TARGET, [], 0.18, CLEARANCE_M)
+    assert spots
+    assert [s.cost for s in spots] == sorted(s.cost for s in spots)
+    for s in spots:
+        assert APPROACH_NEAR_M <= math.hypot(s.x - TARGET[0], s.y - TARGET[1]) <= APPROACH_FAR_M
+        assert not crosses_the_chair(s.x, s.y)  # every one sees the cup
+        row, col = grid.index(np.array([s.x]), np.array([s.y]))
+        assert grid.free_cells[int(row[0]), int(col[0])]
+    best = spots[0]
+    assert best.x > 2.6  # the table's east end: round the chair, not across it
+    # Tried spots are not chosen again, and nothing is chosen through a wall.
+    again = approach_spots(grid, start, TARGET, [(best.x, best.y)], 0.18, CLEARANCE_M)
+    assert again and math.hypot(again[0].x - best.x, again[0].y - best.y) > 0.4
+    walled = room(6.0, 6.0)
+    walled[:, 50:56] = OCCUPIED
+    assert approach_spots(map_grid(walled, 0.0, 0.0), (1.0, 3.0), (4.0, 3.0), [], 0.18,
+                          CLEARANCE_M) == []
+
+
+def creep(depth_of: float | None, seconds: float) -> tuple[list[str], list[float]]:
+    """The target rule at the east spot, facing the cup in view; the cup's depth stays
+    ``depth_of`` (None: it shrinks 0.1 m/s, the creep gets closer). The notes published and
+    their times."""
+    grid = map_grid(table_room(), 0.0, 0.0)
+    config = PolicyConfig(target="cup", search_revision=SearchRevision.SIDES_FIRST)
+    navigator = Navigator(config)
+    rule = TargetRule(config, navigator)
+    memory = ObjectMemory()
+    x, y = 3.1, 3.0
+    notes, times = [], []
+    for k in range(round(seconds * 10)):
+        t = k / 10
+        depth = depth_of if depth_of is not None else 0.8 - 0.01 * k
+        o = observe(t, x, y, math.pi, [("cup", 7, TARGET)], grid=grid, front=math.inf, depth=depth)
+        navigator.observe(o)
+        memory.remember(o)
+        step = rule.act(o, memory)
+        assert step is not None
+        if step.note is not None:
+            notes.append(step.note)
+            times.append(t)
+    return notes, times
+
+
+def test_a_creep_that_gets_no_closer_is_given_up_for_another_side() -> None:
+    notes, times = creep(0.8, 8.0)
+    assert notes[0].startswith("approach side: 3.")  # the east end, where the robot stands
+    given_up = [k for k, n in enumerate(notes) if "given up: no progress creeping" in n]
+    assert given_up
+    elapsed = times[given_up[0]] - times[0]
+    assert CREEP_STALL_NS / 1e9 <= elapsed <= CREEP_STALL_NS / 1e9 + 0.5  # not the old 20 s
+    assert any(n.startswith("approach side:") for n in notes[given_up[0] + 1:])  # the next one
+
+
+def test_a_creep_that_gets_closer_goes_on() -> None:
+    notes, _ = creep(None, 6.0)
+    assert not any("given up" in n for n in notes)
