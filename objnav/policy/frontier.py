@@ -275,7 +275,9 @@ class SemanticFrontierSearch:
                 remembered = self._memory.nearest(self.config.target, ox, oy)
                 self._goal = None if remembered is None else _Goal(
                     _Kind.OBJECT, remembered.x, remembered.y, 1.0, self.config.target, remembered)
-                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.reason, [])
+            if found.reason is not None or found.note is not None:
+                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.summary,
+                                        [])
             return Action(found.velocity, decision)
         if self._phase is _Phase.LOOK:
             looking = self._look(observation)

@@ -195,6 +195,11 @@ class TargetStep:
     # An approach side chosen or given up at this step (published as a decision too).
     note: str | None = None
 
+    @property
+    def summary(self) -> str:
+        """What the strategy's decision at this step says."""
+        return "; ".join(part for part in (self.reason, self.note) if part)
+
 
 class TargetRule:
     """The target in view → go to it (along the planned path to the reachable cell nearest it

@@ -149,8 +149,9 @@ class SemanticSearch:
                 self._phase, self._goal_score = _Phase.TARGET, 1.0
                 self._goal = self._objects.nearest(self.config.target, ox, oy)
                 self._explorer.interrupt()
-                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.reason,
-                                        candidates)
+            if found.reason is not None or found.note is not None:
+                decision = self._decide(observation, DecisionMode.APPROACH_TARGET,
+                                        found.summary, candidates)
             return Action(found.velocity, decision)
         if self._phase is _Phase.LOOK:
             yaw = observation.odom.pose.yaw

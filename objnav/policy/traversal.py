@@ -235,8 +235,9 @@ class TraversalSearch:
         if found is not None:
             if found.reason is not None:
                 self._mode = _Mode.TARGET
+            if found.reason is not None or found.note is not None:
                 remembered = self._memory.nearest(self.config.target, x, y)
-                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.reason,
+                decision = self._decide(observation, DecisionMode.APPROACH_TARGET, found.summary,
                                         self.config.target, found.instance_id,
                                         (remembered.x, remembered.y) if remembered else None)
             velocity = found.velocity

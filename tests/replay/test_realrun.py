@@ -301,3 +301,15 @@ def test_a_tum_folder_imports_replays_and_its_slam_pose_scores_against_its_groun
     assert second.rotation_deg.rmse <= 2.0 and second.translation_m.rmse <= 0.05
     assert evaluation.ate.translation_m.rmse <= 0.030
     assert main(["replay", str(out), "--verify"]) == 0  # the replayed log replays to its bytes
+
+
+def test_a_real_run_configured_before_the_search_revisions_searches_as_it_did() -> None:
+    from objnav.policy.base import LATEST_SEARCH, SearchRevision
+
+    config = RealRunConfig(target="cup")
+    assert config.search_revision is LATEST_SEARCH
+    assert RealRunConfig.from_json(config.to_json(), "realrun.json") == config
+    old = json.loads(config.to_json())
+    del old["search_revision"]
+    parsed = RealRunConfig.from_json(json.dumps(old), "realrun.json")
+    assert parsed.search_revision is SearchRevision.ORIGINAL

@@ -11,7 +11,7 @@ import numpy as np
 from objnav.mapping.grid import FREE, UNKNOWN
 from objnav.messages import convert as c
 from objnav.policy import Policy, PolicyConfig, Strategy, make_policy
-from objnav.policy.base import Action
+from objnav.policy.base import Action, SearchRevision
 from objnav.semantic.paper import load_model
 from tests.objnav.policy.observations import map_grid, observe, room
 
@@ -137,3 +137,24 @@ def test_the_room_type_near_a_frontier_counts() -> None:
     kitchen = first_choice("oven")
     assert kitchen.goal is not None and kitchen.goal.position[0] < 0.5  # the nearer one
     assert any("(kitchen?)" in cand.class_name for cand in kitchen.candidates)
+
+
+def test_the_last_resort_is_the_nearest_frontier_not_a_random_move() -> None:
+    # A closed room but for a gap 0.2 m wide in its west wall onto unknown space: a frontier
+    # too small to be a candidate (and too narrow to plan through).
+    cells = room(4.0, 4.0)
+    cells[38:42, :5] = FREE
+    grid = map_grid(np.pad(cells, ((0, 0), (10, 0)), constant_values=UNKNOWN), -2.5, -2.0)
+    model = load_model("paper-office")
+    decisions = {}
+    for revision in SearchRevision:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="cup", model=model, search_revision=revision), np.random.default_rng(0))
+        actions, _ = look_round(policy, 0.5, 0.0, grid=grid)
+        decisions[revision] = actions[-1].decision
+    first = decisions[SearchRevision.ORIGINAL]
+    assert first is not None and first.mode is c.DecisionMode.RANDOM  # as it was
+    last = decisions[SearchRevision.SIDES_FIRST]
+    assert last is not None and last.mode is c.DecisionMode.EXPLORE_FRONTIER
+    assert "nearest frontier" in last.reason
+    assert last.goal is not None and last.goal.position[0] < -1.7  # the gap, x -2.0 .. -1.75

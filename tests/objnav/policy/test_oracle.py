@@ -10,7 +10,7 @@ import pytest
 
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, PolicyError, Strategy, make_policy
-from objnav.policy.base import GroundTruth
+from objnav.policy.base import GroundTruth, SearchRevision
 from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, Outcome, ground_truth, run_episode
 from recorders.sim.scene import load_scene
@@ -95,3 +95,29 @@ def test_depth_points_fitted_to_the_scene_undo_odometry_drift() -> None:
     x, y, yaw = localiser.pose(*believed)
     assert math.hypot(x - true_pose[0], y - true_pose[1]) < 0.03
     assert abs(yaw - true_pose[2]) < 0.01
+
+
+def test_its_goal_zone_holds_only_cells_that_see_the_target() -> None:
+    from objnav.policy.oracle import visible_cells
+
+    res = 0.05
+    obstacles = np.zeros((80, 80), dtype=bool)  # 4 m x 4 m
+    obstacles[36:44, 36:44] = True  # a table round the cup at (2.0, 2.0)
+    obstacles[30:50, 50:52] = True  # a screen east of it: x 2.5 to 2.6, y 1.5 to 2.5
+    truth = GroundTruth(start=(0.5, 0.5, 0.0), free=~obstacles, origin=(0.0, 0.0), resolution=res,
+                        targets=((2.0, 2.0, 0.1, 0.1, 0.0),), success_radius_m=1.0,
+                        obstacles=obstacles)
+    xs = (np.arange(80) + 0.5) * res
+    gx, gy = np.meshgrid(xs, xs)
+    seeing = visible_cells(truth, gx, gy, np.ones((80, 80), dtype=bool))
+    assert seeing[40, 20]  # west, (1.0, 2.0): across the table only
+    assert not seeing[40, 56]  # east, (2.8, 2.0): behind the screen
+    assert seeing[10, 56]  # south-east, (2.8, 0.5): past the screen's end
+    policies = {revision: make_policy(Strategy.ORACLE, PolicyConfig(
+        target="cup", ground_truth=truth, search_revision=revision), np.random.default_rng(0))
+        for revision in SearchRevision}
+    behind = policies[SearchRevision.ORIGINAL].act(observe(0, 2.3, 1.5, 0.0))  # map frame
+    assert behind.decision is not None and behind.decision.mode is c.DecisionMode.STOP
+    elsewhere = policies[SearchRevision.SIDES_FIRST].act(observe(0, 2.3, 1.5, 0.0))
+    assert elsewhere.decision is not None
+    assert elsewhere.decision.mode is c.DecisionMode.APPROACH_TARGET  # not there yet

@@ -8,7 +8,7 @@ import numpy as np
 
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
-from objnav.policy.base import Observation
+from objnav.policy.base import Observation, SearchRevision
 from objnav.semantic.paper import load_model
 
 K = c.Intrinsics.from_horizontal_fov(64, 48, math.pi / 3)
@@ -74,3 +74,22 @@ def test_target_in_view_wins() -> None:
     action = p.act(observe(0, 0, 0, 0, [("book", 2, (2.0, 2.0)), ("cup", 7, (3.0, 0.0))]))
     assert action.decision is not None and action.decision.mode is c.DecisionMode.APPROACH_TARGET
     assert action.decision.chosen_class == "cup"
+
+
+def test_objects_beside_one_reached_count_as_visited_with_it() -> None:
+    # The potted plant stands 0.8 m from the book: the turn at the book shows it as well.
+    chosen = {}
+    for revision in SearchRevision:
+        p = make_policy(Strategy.SEMANTIC, PolicyConfig(
+            target="cup", model=load_model("paper-office"), search_revision=revision),
+            np.random.default_rng(0))
+        p.act(observe(0, 0, 0, 0, [("book", 2, (1.0, 0.0)), ("potted plant", 3, (1.3, 0.8))]))
+        yaw, t, goals = 0.0, 1.0, []
+        while t < 9:  # arrived at the book: a full turn (5 s), then the next choice
+            action = p.act(observe(t, 0.5, 0, yaw, []))
+            if action.decision is not None:
+                goals.append(action.decision.chosen_class)
+            t, yaw = t + 0.1, yaw + 0.12
+        chosen[revision] = goals
+    assert "potted plant" in chosen[SearchRevision.ORIGINAL]
+    assert chosen[SearchRevision.SIDES_FIRST] and "potted plant" not in chosen[SearchRevision.SIDES_FIRST]

@@ -10,7 +10,14 @@ import pytest
 from objnav.messages import Topic
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, FailureCause, Localisation, Outcome, run_episode
+from recorders.sim.episode import (
+    EpisodeConfig,
+    FailureCause,
+    Localisation,
+    Outcome,
+    episode_brain,
+    run_episode,
+)
 from recorders.sim.errors import SimError
 from replay.reader import LogReader
 from tests.recorders.sim.scenes import ONE_ROOM, write
@@ -110,3 +117,15 @@ def test_configurations_round_trip_and_old_logs_ran_on_odometry() -> None:
     del old["localisation"], old["mapping"]
     parsed = EpisodeConfig.from_json(json.dumps(old))
     assert parsed.localisation is Localisation.ODOMETRY and not parsed.mapping
+
+
+def test_new_recordings_search_by_the_latest_revision_old_logs_by_the_first() -> None:
+    from objnav.policy.base import LATEST_SEARCH, SearchRevision
+
+    assert EpisodeConfig().search_revision is LATEST_SEARCH
+    assert json.loads(EpisodeConfig().to_json())["search_revision"] == int(LATEST_SEARCH)
+    old = json.loads(EpisodeConfig().to_json())
+    del old["search_revision"]
+    assert EpisodeConfig.from_json(json.dumps(old)).search_revision is SearchRevision.ORIGINAL
+    brain = episode_brain(EpisodeConfig.from_json(json.dumps(old)), None)
+    assert brain.policy.config.search_revision is SearchRevision.ORIGINAL  # type: ignore[attr-defined]
