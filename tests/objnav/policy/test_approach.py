@@ -4,15 +4,25 @@ first try, and a creep given up on lack of progress, not after a fixed time."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from objnav.mapping.grid import OCCUPIED
+from objnav.messages import Topic
+from objnav.messages import convert as c
+from objnav.policy import Strategy
 from objnav.policy.approach import APPROACH_FAR_M, APPROACH_NEAR_M, approach_spots, line_of_sight
 from objnav.policy.base import PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory
 from objnav.policy.navigation import CLEARANCE_M, CREEP_STALL_NS, Navigator, TargetRule
+from recorders.mcap import LogWriter
+from recorders.sim.camera import CameraConfig
+from recorders.sim.episode import EpisodeConfig, Outcome, run_episode
+from replay.reader import LogReader
 from tests.objnav.policy.observations import map_grid, observe, room
+from tests.recorders.sim.scenes import KITCHENETTE, write
 
 # A 6 m x 6 m room (corner at 0, 0); a table (grown by the robot's radius) from x 1.0 to 2.6,
 # y 2.6 to 3.4, the cup at its east end; a chair (grown) south of the table's east half, a
@@ -106,3 +116,22 @@ def test_a_creep_that_gets_no_closer_is_given_up_for_another_side() -> None:
 def test_a_creep_that_gets_closer_goes_on() -> None:
     notes, _ = creep(None, 6.0)
     assert not any("given up" in n for n in notes)
+
+
+@pytest.mark.parametrize("on_map", [False, True])
+def test_a_robot_that_sees_the_cup_reaches_it_from_the_side_it_chose(tmp_path: Path,
+                                                                     on_map: bool) -> None:
+    # The cup at the table's west end, a chair at its south side; on the odometry's grid grown
+    # from depth and on the SLAM map alike.
+    scene = write(tmp_path, KITCHENETTE)
+    log = tmp_path / "episode.mcap"
+    with LogWriter(log) as writer:
+        result = run_episode(EpisodeConfig(
+            scene=str(scene), strategy=Strategy.SEMANTIC_FRONTIER, target="cup", seed=2,
+            max_time_s=60.0, min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
+            policy_on_map=on_map), writer)
+    assert result.outcome is Outcome.SUCCESS, result.summary_line()
+    with LogReader(log) as reader:
+        reasons = [c.decision_from_msg(m.message).reason
+                   for m in reader.messages(topics=[Topic.DECISION])]
+    assert any("approach side:" in r for r in reasons), reasons
