@@ -52,8 +52,12 @@ MOVED_M = 0.3
 FACING_RAD = 0.3
 CREEP_PROGRESS_M = 0.05
 CREEP_STALL_NS = 3_000_000_000
-DRIVE_STALL_NS = 8_000_000_000
+DRIVE_STALL_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
+# On the way to the spot a heading is driven with this much free depth (steer's rule for a goal
+# this far): the path winds between furniture there, and asking for the full metre of free
+# depth held the robot turning on the spot beside a table.
+SPOT_ROOM_M = 0.8
 # Not moved for this long, whatever the commands (turning to and fro in a doorway): back off.
 WEDGED_NS = 10_000_000_000
 # Paths keep at least this much further from obstacles than the robot's radius; beyond it the
@@ -120,9 +124,12 @@ class Navigator:
         """The grid planned on: the brain's map when it gives one, else the depth map."""
         return self.planner.grid
 
-    def drive_to(self, observation: Observation, x: float, y: float, radius_m: float) -> Velocity:
+    def drive_to(self, observation: Observation, x: float, y: float, radius_m: float,
+                 room_m: float | None = None) -> Velocity:
         """Toward (x, y) along the fast-marching path (replanned every REPLAN_NS, when the goal
-        changes or the waypoint is reached); straight at it when no path is known."""
+        changes or the waypoint is reached); straight at it when no path is known. The free
+        depth a heading needs to be driven grows with the distance to the goal up to 1 m;
+        ``room_m`` caps that distance (near furniture, where the path winds)."""
         ox, oy = observation.odom.pose.position[:2]
         due = (self._waypoint is None or observation.stamp_ns - self._planned_at >= REPLAN_NS
                or math.hypot(self._waypoint[0] - ox, self._waypoint[1] - oy) < 0.2
@@ -135,7 +142,9 @@ class Navigator:
             self.path = plan.path if reachable else None
             self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
         wx, wy = self._waypoint if self._waypoint is not None else (x, y)
-        return steer(bearing_to(observation, wx, wy), distance_to(observation, x, y), observation,
+        distance = distance_to(observation, x, y)
+        return steer(bearing_to(observation, wx, wy),
+                     distance if room_m is None else min(distance, room_m), observation,
                      self.config)
 
     def unstick(self, observation: Observation, velocity: Velocity,
@@ -469,7 +478,8 @@ class SpotApproach:
                     return self._give_up("no path there")
                 if self._drive.stalled_ns(stamp, distance) > DRIVE_STALL_NS:
                     return self._give_up("no progress driving there")
-                return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2)
+                return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2,
+                                          SPOT_ROOM_M)
             self.at_spot, self._facing_since = True, None
             self._creep.reset()
         # There: turn to the target, then creep at it by sight while that brings it closer.
