@@ -69,7 +69,7 @@ STATE_CLASSES: dict[str, frozenset[str]] = {
     "objnav.policy.exploration": frozenset({"DepthMap"}),
     "objnav.policy.frontier": frozenset({"SemanticFrontierSearch"}),
     "objnav.policy.memory": frozenset({"ObjectMemory"}),
-    "objnav.policy.navigation": frozenset({"Navigator", "TargetRule"}),
+    "objnav.policy.navigation": frozenset({"Navigator", "SpotApproach", "TargetRule"}),
     "objnav.policy.oracle": frozenset({"OracleSearch", "SceneLocaliser"}),
     "objnav.policy.random_move": frozenset({"RandomMoves"}),
     "objnav.policy.random_search": frozenset({"RandomSearch"}),
