@@ -9,7 +9,7 @@ from setuptools import find_namespace_packages, setup
 DATASETS = "objnav._datasets"
 
 setup(
-    packages=[*find_namespace_packages(include=["objnav*", "recorders*", "replay*"]), DATASETS,
+    packages=[*find_namespace_packages(include=["objnav*", "recorders*", "replay*", "bench*"]), DATASETS,
               # Its folders too, which setuptools would otherwise warn are importable but absent.
               *(f"{DATASETS}.{name}" for name in find_namespace_packages(where="datasets"))],
     package_dir={DATASETS: "datasets"},

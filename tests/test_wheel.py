@@ -14,7 +14,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 # What the wheel is built from (a copy, so that no build/ folder of the checkout leaks in).
-SOURCES = ("objnav", "recorders", "replay", "datasets", "pyproject.toml", "setup.py", "README.md")
+SOURCES = ("objnav", "recorders", "replay", "bench", "datasets", "pyproject.toml", "setup.py", "README.md")
 
 
 def _run(command: list[str], cwd: Path, env: dict[str, str]) -> str:

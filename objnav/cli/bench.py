@@ -7,8 +7,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from objnav.cli import bench_slam
 from objnav.cli import format as fmt
+from objnav.cli import slam_bench
 from objnav.cli.args import (
     add_json_argument,
     bounded_int,
@@ -70,7 +70,7 @@ def register(commands: Any) -> None:
                        help="sentences of the incremental update")
     model.set_defaults(run=run_model)
 
-    bench_slam.register(suites)
+    slam_bench.register(suites)
     replay = suites.add_parser(
         "replay", help="real-time factors of replay and the batch speed-up",
         description="Records a few episodes, then times a policy-only replay, a full replay and "
@@ -136,7 +136,7 @@ def register(commands: Any) -> None:
 
 
 def run_log(args: argparse.Namespace) -> int:
-    from replay.bench import LogBenchConfig, run_log_bench
+    from bench.log_speed import LogBenchConfig, run_log_bench
 
     result = run_log_bench(LogBenchConfig(seconds=args.seconds, seek_log_mb=args.seek_log_mb,
                                           seeks=args.seeks, directory=args.dir, seed=args.seed))
@@ -145,7 +145,7 @@ def run_log(args: argparse.Namespace) -> int:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    from recorders.sim.bench import SimBenchConfig, run_sim_bench
+    from recorders.sim.speed import SimBenchConfig, run_sim_bench
 
     result = run_sim_bench(SimBenchConfig(sim_seconds=args.sim_seconds,
                                           camera_rate_hz=args.camera_rate, seed=args.seed,
@@ -155,7 +155,7 @@ def run_sim(args: argparse.Namespace) -> int:
 
 
 def run_model(args: argparse.Namespace) -> int:
-    from objnav.semantic.bench import run_model_bench
+    from objnav.semantic.training_speed import run_model_bench
 
     result = run_model_bench(args.sentences, args.epochs, args.torch_sentences,
                              args.update_sentences)
@@ -164,7 +164,7 @@ def run_model(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from replay.bench_replay import run_replay_bench
+    from bench.replay_speed import run_replay_bench
 
     result = run_replay_bench(args.sim_seconds, args.logs, args.dir)
     print(result.report())
@@ -174,8 +174,7 @@ def run_replay(args: argparse.Namespace) -> int:
 def run_nav(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from objnav.outputs import check_outputs
-    from replay.bench_nav import (
+    from bench.navigation import (
         NavBenchConfig,
         parse_list,
         parse_scenes,
@@ -187,6 +186,7 @@ def run_nav(args: argparse.Namespace) -> int:
         write_csv,
         write_parquet,
     )
+    from objnav.outputs import check_outputs
 
     config = NavBenchConfig(
         strategies=parse_list(args.strategies, "--strategies"),

@@ -45,12 +45,12 @@ def next_free(out_dir: Path, stem: str) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    from bench.episodes import evaluate_episode
     from objnav.cli import info
     from objnav.cli.sim import record_episode
     from recorders.sim.episode import EpisodeConfig
     from replay.doctor import diagnose
     from replay.engine import Nodes, check_verifiable, recorded_start, replay_log, verify
-    from replay.evaluate import evaluate_episode
     from replay.reader import LogReader
 
     args.out_dir.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ def register(commands: Any) -> None:
 
 
 def run_map(args: argparse.Namespace) -> int:
-    from replay.map_eval import Anchor, evaluate_map
+    from bench.maps import Anchor, evaluate_map
 
     metrics = [evaluate_map(path, Anchor(args.anchor)) for path in args.logs]
     if args.json:
@@ -63,7 +63,7 @@ def run_map(args: argparse.Namespace) -> int:
 
 
 def run_episode(args: argparse.Namespace) -> int:
-    from replay.evaluate import evaluate_episode
+    from bench.episodes import evaluate_episode
 
     metrics = [evaluate_episode(path) for path in args.logs]
     if args.json:

@@ -46,7 +46,7 @@ from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
 from recorders.sim.camera import CameraConfig
 from recorders.sim.errors import SceneError, SimError
 from recorders.sim.geometry import Rect
-from recorders.sim.metrics import shortest_path_length, spl
+from recorders.sim.paths import shortest_path_length, spl
 from recorders.sim.reachability import FreeSpace, distance_to_rects, free_space, rasterise
 from recorders.sim.robot import PlanarPose, Robot, RobotConfig
 from recorders.sim.scene import Scene, load_scene

@@ -168,8 +168,8 @@ def test_info_prints_an_end_time_of_39_4_s_exactly(capsys: pytest.CaptureFixture
 def test_absent_values_are_nulls_in_written_parquet(tmp_path: Path) -> None:
     import polars as pl
 
+    from bench.navigation import Trial, TrialResult, write_parquet
     from replay.batch import BatchRow, write_table
-    from replay.bench_nav import Trial, TrialResult, write_parquet
 
     rows = [BatchRow("a.mcap", "error", 0, 0, 0, 0, 0, None, None, 0.0, "a.mcap: damaged"),
             BatchRow("b.mcap", "identical", 10, 5, 0, 0, 0, None, None, 1.5, None)]

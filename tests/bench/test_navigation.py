@@ -12,8 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from objnav.cli.main import main
-from replay.bench_nav import (
+from bench.navigation import (
     GENERATED_FIRST_SEED,
     PAPER_TABLE_2,
     STRATEGIES,
@@ -30,6 +29,7 @@ from replay.bench_nav import (
     write_csv,
     write_parquet,
 )
+from objnav.cli.main import main
 from replay.errors import ReplayError
 from tests.recorders.sim.scenes import ONE_ROOM, write
 

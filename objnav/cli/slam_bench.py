@@ -38,13 +38,13 @@ def run(args: argparse.Namespace) -> int:
     from replay.errors import ReplayError
 
     if args.real is not None:
-        from replay.bench_slam_real import real_bench_lines
+        from bench.slam_real import real_bench_lines
 
         print("\n".join(real_bench_lines(args.real, args.camera)))
         return 0
     if args.camera is not None:
         raise ReplayError("--camera goes with --real DIR")
-    from replay.bench_slam import run_slam_bench
+    from bench.slam_sim import run_slam_bench
 
     print("\n".join(run_slam_bench(args.sim_seconds, args.dir)))
     return 0

@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 
+from bench.maps import Anchor, evaluate_map
+from bench.slam_sim import measure_plan
 from objnav.cli.main import main
 from objnav.mapping import OccupancyOctree
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, Localisation, run_episode
-from replay.bench_slam import measure_plan
-from replay.map_eval import Anchor, evaluate_map
 
 
 @pytest.fixture(scope="module")

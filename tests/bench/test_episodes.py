@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from bench.episodes import evaluate_episode
 from objnav.cli.main import main
 from recorders.mcap import LogWriter
 from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, run_episode
 from replay.errors import ReplayError
-from replay.evaluate import evaluate_episode
 from tests.recorders.sim.scenes import ONE_ROOM, write
 
 

@@ -234,7 +234,7 @@ def run_trial(trial: Trial) -> TrialResult:
 
 
 def _evaluated(trial: Trial, track: Sequence[tuple[float, float]]) -> TrialResult:
-    from replay.evaluate import evaluate_episode
+    from bench.episodes import evaluate_episode
 
     m = evaluate_episode(Path(trial.log))
     path = tuple((round(x, 3), round(y, 3)) for x, y in track[::TRAJECTORY_STRIDE])
@@ -246,7 +246,7 @@ def _evaluated(trial: Trial, track: Sequence[tuple[float, float]]) -> TrialResul
 def recorded(trial: Trial) -> TrialResult | None:
     """The trial evaluated from its log, when the log is whole and was recorded with the
     trial's configuration; None when it has to run (again)."""
-    from replay.evaluate import ground_truth_track, sim_setup
+    from bench.episodes import ground_truth_track, sim_setup
     from replay.reader import LogReader
 
     if not Path(trial.log).is_file():

@@ -10,11 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from objnav.cli.main import main
-from objnav.evaluation.metrics import evaluate_trajectories
-from objnav.evaluation.trajectory import Trajectory
-from objnav.slam.geometry import pose_from_matrix
-from replay.bench_slam_real import (
+from bench.slam_real import (
     TARGET_ATE_M,
     TARGET_RPE_DEG_PER_S,
     TARGET_RPE_M_PER_S,
@@ -25,6 +21,10 @@ from replay.bench_slam_real import (
     camera_for,
     read_tum_folder,
 )
+from objnav.cli.main import main
+from objnav.evaluation.metrics import evaluate_trajectories
+from objnav.evaluation.trajectory import Trajectory
+from objnav.slam.geometry import pose_from_matrix
 from replay.errors import ReplayError
 
 # The first 2 s of the real sequence, shipped with the tests (tests/data/tum-fr1_rpy-2s/README.md).

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from bench.episodes import sim_setup
 from objnav.evaluation.align import AlignmentMethod, align
 from objnav.evaluation.associate import associate
 from objnav.evaluation.errors import EvaluationError
@@ -27,7 +28,6 @@ from objnav.messages import convert as c
 from objnav.slam.geometry import matrix_from_pose
 from recorders.sim.reachability import free_space
 from replay.errors import ReplayError
-from replay.evaluate import sim_setup
 from replay.poses import read_poses
 from replay.reader import LogReader
 

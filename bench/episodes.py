@@ -20,7 +20,7 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from recorders.sim.episode import EpisodeConfig, target_footprints
 from recorders.sim.errors import SceneError, SimError
-from recorders.sim.metrics import shortest_path_length, spl
+from recorders.sim.paths import shortest_path_length, spl
 from recorders.sim.reachability import free_space
 from recorders.sim.scene import Scene, parse_scene
 from replay.errors import ReplayError
