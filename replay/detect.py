@@ -24,15 +24,16 @@ import numpy as np
 import numpy.typing as npt
 from mcap.records import Schema
 
-from objnav.messages import Topic, spec_for
+from objnav.hashing import file_sha256
+from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.messages.annotations import annotations_msg
 from objnav.messages.errors import MessageError
 from objnav.messages.typestore import typestore
 from objnav.perception.detector import CameraFrame, Detector
-from recorders.mcap import RUN_METADATA, Attachment, LogWriter, RunMetadata, WriterOptions
+from recorders.mcap import RUN_METADATA, Attachment, RunMetadata, WriterOptions
 from recorders.mcap.metadata import software_versions
-from recorders.mcap.writer import WriterError
+from recorders.mcap.writer import ForeignSchema, ForeignTypesWriter
 from replay.atomic import check_output
 from replay.decode import normalise_type_name
 from replay.errors import ReplayError
@@ -219,7 +220,7 @@ def check_destination(path: Path, reader: LogReader, *, overwrite: bool) -> None
         raise ReplayError(f"{path}: is the source log; write the new log to another file")
 
 
-class CopyWriter(LogWriter):
+class CopyWriter(ForeignTypesWriter):
     """The log writer, declaring topics of types objnav does not know (an import keeps them as
     they were) with the source log's own schema, byte for byte."""
 
@@ -227,19 +228,12 @@ class CopyWriter(LogWriter):
         super().__init__(path, options, overwrite=True)
         self._foreign = dict(foreign)
 
-    def add_topic(self, topic: str, msgtype: str) -> int:
-        schema = self._foreign.get(msgtype)
-        if schema is None or topic in self._channels:
-            return super().add_topic(topic, msgtype)
-        spec = spec_for(topic)
-        if spec is not None:
-            raise WriterError(f"{self.path}: topic {topic} carries {spec.msgtype} in the objnav "
-                              f"contract, not {msgtype}")
-        schema_id = self._schemas.get(msgtype)
-        if schema_id is None:
-            schema_id = self._writer.register_schema(schema.name, schema.encoding, schema.data)
-            self._schemas[msgtype] = schema_id
-        return self._register_channel(topic, msgtype, schema_id)
+    def is_foreign(self, msgtype: str) -> bool:
+        return msgtype in self._foreign
+
+    def foreign_schema(self, topic: str, msgtype: str) -> ForeignSchema:
+        schema = self._foreign[msgtype]
+        return ForeignSchema(schema.name, schema.encoding, schema.data)
 
 
 def foreign_schemas(reader: LogReader, topics: DetectTopics) -> dict[str, Schema]:
@@ -272,16 +266,6 @@ def _run_metadata(reader: LogReader, provenance: Mapping[str, str]) -> tuple[Run
     return dataclasses.replace(run, extra=extra), versions
 
 
-def _sha256(path: Path) -> str:
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as source:
-        for block in iter(lambda: source.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def write_detected(path: Path, reader: LogReader, results: list[NewDetections],
                    provenance: Mapping[str, str], *, overwrite: bool = False,
                    topics: DetectTopics = DetectTopics(),
@@ -291,7 +275,7 @@ def write_detected(path: Path, reader: LogReader, results: list[NewDetections],
     check_destination(path, reader, overwrite=overwrite)
     foreign = foreign_schemas(reader, topics)
     run, versions = _run_metadata(reader, {
-        **provenance, "source": str(reader.path), "source_sha256": _sha256(reader.path),
+        **provenance, "source": str(reader.path), "source_sha256": file_sha256(reader.path),
         "frames": str(len(results))})
     temporary = path.with_name(f".{path.name}.{os.getpid()}.partial")
     try:

@@ -24,6 +24,7 @@ from typing import Any, Protocol
 
 from objnav.brain import Brain
 from objnav.errors import ObjnavError
+from objnav.hashing import file_sha256
 from objnav.messages import Role, Topic, topics_with_role
 from objnav.messages.typestore import typestore
 from objnav.perception.oracle import OracleDetector
@@ -56,7 +57,6 @@ from replay.rounding import rounding_difference
 from replay.snapshot import (
     SnapshotHeader,
     brain_key,
-    file_sha256,
     latest_before,
     read_snapshot,
     write_snapshot,

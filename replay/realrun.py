@@ -422,9 +422,9 @@ def real_brain(config: RealRunConfig, model: SemanticModel | None, detector: Any
 def build_detector(config: RealRunConfig, reader: LogReader) -> tuple[Any, RealRunConfig]:
     """The detector of ``config`` (learned ones from their weights, checked against the hash a
     replayed log recorded), and ``config`` with the weights' hash."""
+    from objnav.hashing import file_sha256
     from objnav.perception import LearnedOptions
     from objnav.perception import build_detector as build_learned
-    from objnav.perception.weights import file_sha256
 
     tolerance_ns = round(config.pairing_s * 1e9)
     if config.detections is DetectionSource.LOGGED:

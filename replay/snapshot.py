@@ -137,13 +137,14 @@ class SnapshotHeader:
 
 @functools.cache
 def code_fingerprint() -> str:
-    """A hash of the brain's code (the objnav package and the real-run brain): a snapshot taken
-    by other code would resume a state this code never reaches."""
+    """A hash of all code that shapes a replayed brain's state: the objnav package (the brain,
+    its nodes and its factory) and replay (how a log's brain is rebuilt, changed and fed). A
+    snapshot taken by other code would resume a state this code never reaches."""
     import objnav
 
     digest = hashlib.sha256()
-    roots = [Path(objnav.__file__).parent, Path(__file__).with_name("realrun.py")]
-    files = sorted(p for root in roots for p in ([root] if root.is_file() else root.rglob("*.py")))
+    roots = [Path(objnav.__file__).parent, Path(__file__).parent]
+    files = sorted(p for root in roots for p in root.rglob("*.py"))
     for path in files:
         digest.update(path.relative_to(roots[0].parent).as_posix().encode())
         digest.update(path.read_bytes())
@@ -155,14 +156,6 @@ def brain_key(description: Mapping[str, Any]) -> str:
     build equal brains."""
     keyed = {"code": code_fingerprint(), **description}
     return hashlib.sha256(json.dumps(keyed, sort_keys=True).encode()).hexdigest()
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 # --- what pickles, and what is rebuilt ----------------------------------------------------------
@@ -380,6 +373,6 @@ class _AnyExternal(dict[str, Any]):
         return None
 
 
-__all__ = ["SnapshotError", "SnapshotHeader", "brain_key", "dumps_state", "file_sha256",
+__all__ = ["SnapshotError", "SnapshotHeader", "brain_key", "dumps_state",
            "latest_before", "loads_state", "read_header", "read_snapshot", "snapshots_in",
            "write_snapshot"]

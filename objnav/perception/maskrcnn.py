@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from objnav.coco import COCO_CLASSES
+from objnav.hashing import file_sha256
 from objnav.messages.convert import Detection
 from objnav.perception.detector import CameraFrame, DetectorKind
 from objnav.perception.errors import PerceptionError
@@ -26,7 +27,6 @@ from objnav.perception.regions import region_detection
 from objnav.perception.torchscript import check_rgb, image_tensor
 from objnav.perception.weights import (
     error_line,
-    file_sha256,
     is_torchscript,
     load_torchscript,
     require_weights,

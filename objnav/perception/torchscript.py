@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.coco import COCO_CLASSES
+from objnav.hashing import file_sha256
 from objnav.messages.convert import Detection
 from objnav.perception.detector import CameraFrame, DetectorKind
 from objnav.perception.errors import PerceptionError
@@ -27,7 +28,6 @@ from objnav.perception.regions import region_detection
 from objnav.perception.weights import (
     METADATA_FILE,
     error_line,
-    file_sha256,
     load_torchscript,
     use_one_thread,
 )

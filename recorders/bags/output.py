@@ -11,29 +11,23 @@ from pathlib import Path
 
 from rosbags.typesys.store import Typestore
 
-from objnav.messages.topics import spec_for
+from objnav import outputs
 from objnav.messages.typestore import typestore as objnav_typestore
 from recorders.bags.errors import BagError
-from recorders.mcap import LogWriter, WriterOptions
-from recorders.mcap.writer import SCHEMA_ENCODING, WriterError
+from recorders.mcap import WriterOptions
+from recorders.mcap.writer import SCHEMA_ENCODING, ForeignSchema, ForeignTypesWriter, WriterError
 
 
 def check_output(path: Path, *, overwrite: bool, inputs: Sequence[Path] = (),
                  directory: bool = False) -> None:
-    """Refuse an output that cannot or must not be written (before any work is done)."""
-    if any(path.resolve() == p.resolve() for p in inputs):
-        raise BagError(f"{path}: is one of the inputs; write to another file")
-    if path.exists() or path.is_symlink():
-        if not overwrite:
-            raise BagError(f"{path}: exists (use --force to overwrite)")
-        if directory and not path.is_dir():
-            raise BagError(f"{path}: exists and is not a directory")
-        if directory and not (path / "metadata.yaml").is_file() and any(path.iterdir()):
-            raise BagError(f"{path}: exists and is no ROS 2 bag; not replacing it")
-        if not directory and path.is_dir():
-            raise BagError(f"{path}: is a directory")
-    if not path.parent.is_dir():
-        raise BagError(f"{path}: folder {path.parent} does not exist")
+    """The one output rule (``objnav.outputs``) with the import's errors; a directory output
+    (an exported bag) replaces only a ROS 2 bag or an empty folder."""
+    try:
+        outputs.check_output(path, overwrite=overwrite, inputs=inputs, directory=directory)
+    except outputs.OutputError as err:
+        raise BagError(str(err)) from None
+    if directory and path.is_dir() and not (path / "metadata.yaml").is_file() and any(path.iterdir()):
+        raise BagError(f"{path}: exists and is no ROS 2 bag; not replacing it")
 
 
 def partial_path(path: Path) -> Path:
@@ -51,7 +45,7 @@ def replace_directory(source: Path, destination: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-class ImportWriter(LogWriter):
+class ImportWriter(ForeignTypesWriter):
     """The objnav log writer with the import's own typestore: objnav's types plus the foreign
     types of kept topics, whose schemas come from the bags' definitions."""
 
@@ -60,23 +54,16 @@ class ImportWriter(LogWriter):
         self._store = store
         self._objnav_types = frozenset(objnav_typestore().fielddefs)
 
-    def add_topic(self, topic: str, msgtype: str) -> int:
-        if msgtype in self._objnav_types or topic in self._channels:
-            return super().add_topic(topic, msgtype)
-        spec = spec_for(topic)
-        if spec is not None:
-            raise WriterError(f"{self.path}: topic {topic} carries {spec.msgtype} in the objnav "
-                              f"contract, not {msgtype}")
+    def is_foreign(self, msgtype: str) -> bool:
+        return msgtype not in self._objnav_types
+
+    def foreign_schema(self, topic: str, msgtype: str) -> ForeignSchema:
         # A type objnav does not know: the schema is the definition the import registered.
-        schema_id = self._schemas.get(msgtype)
-        if schema_id is None:
-            try:
-                text, _ = self._store.generate_msgdef(msgtype, ros_version=2)
-            except Exception as err:  # a type rosbags cannot render as ros2msg
-                raise WriterError(f"{self.path}: topic {topic}: {err}") from None
-            schema_id = self._writer.register_schema(msgtype, SCHEMA_ENCODING, text.encode())
-            self._schemas[msgtype] = schema_id
-        return self._register_channel(topic, msgtype, schema_id)
+        try:
+            text, _ = self._store.generate_msgdef(msgtype, ros_version=2)
+        except Exception as err:  # a type rosbags cannot render as ros2msg
+            raise WriterError(f"{self.path}: topic {topic}: {err}") from None
+        return ForeignSchema(msgtype, SCHEMA_ENCODING, text.encode())
 
 
 @contextlib.contextmanager

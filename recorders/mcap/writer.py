@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import os
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Self
@@ -258,3 +260,40 @@ class LogWriter:
     def __repr__(self) -> str:
         return f"LogWriter({str(self.path)!r}, {self._message_count} messages)"
 
+
+
+@dataclass(frozen=True)
+class ForeignSchema:
+    """The schema record of a type objnav does not know."""
+
+    name: str
+    encoding: str
+    data: bytes
+
+
+class ForeignTypesWriter(LogWriter, ABC):
+    """The log writer that also declares topics of types objnav does not know (kept by an
+    import, copied from a source log) with a schema each subclass supplies; a contract topic
+    still carries only its contract type."""
+
+    @abstractmethod
+    def is_foreign(self, msgtype: str) -> bool:
+        """Whether ``msgtype`` is declared with :meth:`foreign_schema`, not objnav's."""
+
+    @abstractmethod
+    def foreign_schema(self, topic: str, msgtype: str) -> ForeignSchema:
+        """The schema record ``topic``'s foreign ``msgtype`` is declared with."""
+
+    def add_topic(self, topic: str, msgtype: str) -> int:
+        if topic in self._channels or not self.is_foreign(msgtype):
+            return super().add_topic(topic, msgtype)
+        spec = spec_for(topic)
+        if spec is not None:
+            raise WriterError(f"{self.path}: topic {topic} carries {spec.msgtype} in the objnav "
+                              f"contract, not {msgtype}")
+        schema_id = self._schemas.get(msgtype)
+        if schema_id is None:
+            schema = self.foreign_schema(topic, msgtype)
+            schema_id = self._writer.register_schema(schema.name, schema.encoding, schema.data)
+            self._schemas[msgtype] = schema_id
+        return self._register_channel(topic, msgtype, schema_id)

@@ -10,13 +10,13 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from objnav.hashing import file_sha256
 from objnav.messages import Topic, deserialize, serialize
 from objnav.messages import convert as c
 from objnav.messages.annotations import annotations_from_msg, annotations_msg, label
 from objnav.perception import TorchScriptConfig, TorchScriptDetector
 from objnav.perception.letterbox import fit_image
 from objnav.perception.regions import box_pixels
-from objnav.perception.weights import file_sha256
 from recorders.mcap import RUN_METADATA, LogWriter, RunMetadata
 from recorders.sim.camera import CameraConfig
 from recorders.sim.episode import EpisodeConfig, run_episode

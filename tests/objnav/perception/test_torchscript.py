@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from objnav.coco import COCO_CLASSES
+from objnav.hashing import file_sha256
 from objnav.messages.convert import Intrinsics
 from objnav.perception import (
     DETECTORS,
@@ -23,7 +24,6 @@ from objnav.perception import (
     build_detector,
 )
 from objnav.perception.errors import PerceptionError
-from objnav.perception.weights import file_sha256
 from objnav.perception.yolo import YoloLayout, decode
 from tests.objnav.perception import models
 
