@@ -16,13 +16,14 @@ from typing import Any
 
 import numpy as np
 
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.messages import convert as c
-from recorders.sim.episode import EpisodeConfig, target_footprints
-from recorders.sim.errors import SceneError, SimError
+from objnav.world.errors import EpisodeError, SceneError
+from objnav.world.reachability import free_space
+from objnav.world.scene import Scene, parse_scene
+from objnav.world.starts import target_footprints
 from recorders.sim.paths import shortest_path_length, spl
-from recorders.sim.reachability import free_space
-from recorders.sim.scene import Scene, parse_scene
 from replay.errors import ReplayError
 from replay.reader import LogReader
 
@@ -66,7 +67,7 @@ def sim_setup(reader: LogReader, path: Path) -> tuple[EpisodeConfig, Scene]:
     try:
         return (EpisodeConfig.from_json(config_text.decode("utf-8")),
                 parse_scene(scene_text.decode("utf-8"), Path(f"{path}#scene.toml")))
-    except (SimError, SceneError) as err:
+    except (EpisodeError, SceneError) as err:
         raise ReplayError(f"{path}: {err}") from None
 
 
@@ -82,7 +83,7 @@ def evaluate_episode(path: Path) -> EpisodeMetrics:
         config, scene = sim_setup(reader, path)
         try:
             targets = target_footprints(scene, config.target)
-        except (SimError, SceneError) as err:
+        except (EpisodeError, SceneError) as err:
             raise ReplayError(f"{path}: {err}") from None
         poses = [c.pose_stamped_from_msg(m.message) for m in reader.messages([Topic.GROUND_TRUTH_POSE])]
         if not poses:

@@ -4,7 +4,7 @@ The map is placed in the scene the way trajectory evaluation places the SLAM tra
 SE(3) alignment (Umeyama) of /slam/pose onto /ground_truth/pose (``Anchor.ALIGNED``), or by the
 ground-truth pose at the first SLAM frame, where the map frame starts (``Anchor.FIRST_POSE``:
 stricter, it also counts the drift of the whole map). Ground truth is the scene's free space
-for the robot's footprint (recorders.sim.reachability), the same notion as the map's passable
+for the robot's footprint (objnav.world.reachability), the same notion as the map's passable
 cells (obstacles grown by the robot's radius): a cell is free where the robot's centre may be.
 """
 
@@ -26,7 +26,7 @@ from objnav.mapping.grid import FREE, OCCUPIED
 from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.slam.geometry import matrix_from_pose
-from recorders.sim.reachability import free_space
+from objnav.world.reachability import free_space
 from replay.errors import ReplayError
 from replay.poses import read_poses
 from replay.reader import LogReader

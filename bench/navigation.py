@@ -20,8 +20,8 @@ from replay.batch import BatchEngine
 from replay.errors import ReplayError
 
 if TYPE_CHECKING:
-    from recorders.sim.episode import EpisodeConfig
-    from recorders.sim.scene import Scene
+    from objnav.episode import EpisodeConfig
+    from objnav.world.scene import Scene
 
 # Table 2 of the paper: (strategy, target) -> (mean time s or None for timeout, distance m, success)
 PAPER_TABLE_2: dict[tuple[str, str], tuple[float | None, float, float]] = {
@@ -187,8 +187,8 @@ def _materialise(scene: BenchScene, out_dir: Path) -> BenchScene:
     """A generated scene written to ``out_dir/scenes`` (the episodes take a path)."""
     if not scene.scene.startswith("generated:"):
         return scene
+    from objnav.world.scene import dump_scene
     from recorders.sim.generator import generate_scene
-    from recorders.sim.scene import dump_scene
 
     seed = int(scene.scene.removeprefix("generated:"))
     folder = out_dir / "scenes"
@@ -203,18 +203,17 @@ def _materialise(scene: BenchScene, out_dir: Path) -> BenchScene:
 
 
 def _targets_in(scene: BenchScene) -> set[str]:
-    from recorders.sim.episode import resolve_scene
-    from recorders.sim.errors import SceneError, SimError
-    from recorders.sim.scene import load_scene
+    from objnav.world.errors import EpisodeError, SceneError
+    from objnav.world.scene import load_scene, resolve_scene
 
     try:
         return {cls for _, cls in load_scene(resolve_scene(scene.scene)).detectables()}
-    except (SceneError, SimError) as err:
+    except (SceneError, EpisodeError) as err:
         raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
-def episode_config(trial: Trial) -> EpisodeConfig:
-    from recorders.sim.episode import EpisodeConfig
+def trial_config(trial: Trial) -> EpisodeConfig:
+    from objnav.episode import EpisodeConfig
 
     return EpisodeConfig(scene=trial.scene, target=trial.target,
                          strategy=Strategy(trial.strategy), seed=trial.seed,
@@ -228,7 +227,7 @@ def run_trial(trial: Trial) -> TrialResult:
 
     # Checked free (or to be replaced) before the benchmark started.
     with LogWriter(trial.log, overwrite=True) as writer:
-        episode = run_episode(episode_config(trial), writer)
+        episode = run_episode(trial_config(trial), writer)
     track = [(x, y) for _, x, y in episode.trajectory]
     return _evaluated(trial, track)
 
@@ -255,7 +254,7 @@ def recorded(trial: Trial) -> TrialResult | None:
         with LogReader(trial.log, quiet=True) as reader:
             whole = not reader.warnings
             config, _ = sim_setup(reader, Path(trial.log))
-        if not whole or config.to_json() != episode_config(trial).to_json():
+        if not whole or config.to_json() != trial_config(trial).to_json():
             return None
         return _evaluated(trial, ground_truth_track(Path(trial.log)))
     except ReplayError:
@@ -522,8 +521,7 @@ def figure_name(trial: Trial) -> str:
 def write_figures(results: Sequence[TrialResult], out_dir: Path) -> list[Path]:
     """One PNG per scene and strategy: a floor plan per target with every trial's path (green
     when it succeeded, red when not), the starts as dots and the targets as stars."""
-    from recorders.sim.episode import resolve_scene
-    from recorders.sim.scene import load_scene
+    from objnav.world.scene import load_scene, resolve_scene
 
     written = []
     by: dict[tuple[str, str, str], list[TrialResult]] = {}

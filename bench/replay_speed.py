@@ -7,11 +7,13 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from objnav.episode import EpisodeConfig
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
+from recorders.sim.episode import run_episode
 from replay.batch import verify_many
-from replay.engine import Nodes, replay_log
+from replay.engine import replay_log
+from replay.modes import Nodes
 from replay.reader import LogReader
 
 TARGET_POLICY_RTF = 200.0

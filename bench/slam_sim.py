@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from objnav.episode import EpisodeConfig, Localisation
 from objnav.mapping import Mapper, MappingConfig
 from objnav.mapping.grid import PassableGrid
 from objnav.messages import Topic
@@ -24,11 +25,11 @@ from objnav.paths import datasets_dir
 from objnav.planning import FastMarchingPlanner, PlanStatus
 from objnav.slam import RgbdOdometry, SlamConfig
 from objnav.slam.geometry import matrix_from_pose
+from objnav.world.camera import CameraConfig
+from objnav.world.reachability import free_space
+from objnav.world.scene import load_scene
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, Localisation, run_episode
-from recorders.sim.reachability import free_space
-from recorders.sim.scene import load_scene
+from recorders.sim.episode import run_episode
 from replay.errors import ReplayError
 from replay.reader import LogReader
 

@@ -44,8 +44,9 @@ class BatchRow:
 
 def _verify_at(location: str, name: str) -> BatchRow:
     """Replay and verify the log at ``location`` (a local path or a URL), reported as ``name``."""
-    from replay.engine import recorded_start, replay_log, verify
+    from replay.engine import replay_log
     from replay.reader import LogReader
+    from replay.verify import recorded_start, verify
 
     try:
         with fetched(location) as path, LogReader(path, quiet=True) as reader:

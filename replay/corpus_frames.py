@@ -21,7 +21,7 @@ from replay.reader import LogReader
 
 
 def _instance_classes(reader: LogReader) -> dict[int, str]:
-    from recorders.sim.scene import parse_scene
+    from objnav.world.scene import parse_scene
 
     text = reader.attachment("scene.toml")
     if text is None:

@@ -21,10 +21,10 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.slam.geometry import invert, matrix_from_pose
 from objnav.times import seconds
-from replay.engine import REPLAY_METADATA
 from replay.errors import ReplayError
 from replay.poses import read_poses
 from replay.reader import LogReader
+from replay.writing import REPLAY_METADATA
 
 # ROS map_server's default occupied threshold: grids from other mappers carry probabilities.
 OCCUPIED_AT = 65

@@ -3,7 +3,7 @@ that the command line can list them without importing what runs them."""
 
 from __future__ import annotations
 
-from enum import StrEnum
+from enum import Enum, StrEnum
 
 # The optional extra that brings Ray (``--engine ray``).
 RAY_EXTRA = "objnav[ray]"
@@ -21,3 +21,11 @@ class DetectionSource(StrEnum):
     NONE = "none"
     TORCHSCRIPT = "torchscript"
     MASKRCNN = "maskrcnn"
+
+
+class Nodes(Enum):
+    """Which nodes a replay re-runs: all of them on the logged sensors, or only the policy on
+    the logged perception (detections)."""
+
+    ALL = "all"
+    POLICY = "policy"

@@ -379,7 +379,7 @@ def choose_mount(reader: LogReader, height_m: float | None, pitch_rad: float | N
 def node_configs(config: RealRunConfig) -> tuple[SlamConfig, MappingConfig | None]:
     """The SLAM and mapping settings of a real run: its profile's, the mount, then its
     ``node_settings``."""
-    from replay.engine import apply_setting
+    from replay.settings import apply_setting
 
     if config.slam_profile is SlamProfile.SIM:
         slam = SlamConfig(ground_plane=config.ground_plane, camera_height_m=config.camera_height_m,

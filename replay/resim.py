@@ -12,7 +12,7 @@ from recorders.errors import RecorderError
 from recorders.mcap import LogWriter
 from recorders.sim.episode import EPISODE_METADATA, EpisodeResult, run_episode
 from replay.atomic import check_output
-from replay.engine import Changes, episode_config
+from replay.changes import Changes, sim_config
 from replay.errors import ReplayError
 from replay.reader import LogReader
 
@@ -46,7 +46,7 @@ def resimulate(source: Path, output: Path, changes: Changes, *,
     inputs = [source, changes.model if changes.model and Path(changes.model).is_file() else None]
     check_output(output, overwrite=overwrite, inputs=inputs)
     with LogReader(source) as reader:
-        config = episode_config(reader, changes)
+        config = sim_config(reader, changes)
         if changes.model is not None:
             config = replace(config, model=changes.model)
         scene = reader.attachment("scene.toml")

@@ -76,12 +76,13 @@ STATE_CLASSES: dict[str, frozenset[str]] = {
     "objnav.policy.semantic_search": frozenset({"SemanticSearch"}),
     "objnav.policy.traversal": frozenset({"TraversalSearch", "WallGrid"}),
     "objnav.slam.odometry": frozenset({"Keyframe"}),
-    "replay.engine": frozenset({"PassThrough"}),
+    "replay.rebuild": frozenset({"PassThrough"}),
     "replay.realrun": frozenset({"RealRunFeeder"}),
 }
 # Modules whose dataclasses and enums are plain data of the brain's state.
 DATA_MODULE_PREFIXES = ("objnav.",)
-DATA_MODULES = frozenset({"replay.engine", "replay.modes", "replay.realrun"})
+DATA_MODULES = frozenset({"replay.changes", "replay.engine", "replay.modes", "replay.realrun",
+                          "replay.rebuild"})
 # What the brain's state needs from outside objnav: containers, numpy arrays and generators.
 LIBRARY_NAMES = frozenset({
     ("builtins", "set"), ("builtins", "frozenset"), ("builtins", "complex"),

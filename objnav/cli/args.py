@@ -6,6 +6,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import TypeAlias
+
+# The subcommand table each command module registers its commands in.
+Commands: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
 # Limits the commands share. They are far beyond any real use and well below what would
 # exhaust memory or overflow the C and numpy types the numbers end up in.

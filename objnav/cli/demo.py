@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli.args import duration, seed, target_class
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
-def register(commands: Any) -> None:
+
+def register(commands: Commands) -> None:
     from objnav.strategy import Strategy
 
     parser = commands.add_parser(
@@ -48,10 +51,12 @@ def run(args: argparse.Namespace) -> int:
     from bench.episodes import evaluate_episode
     from objnav.cli import info
     from objnav.cli.sim import record_episode
-    from recorders.sim.episode import EpisodeConfig
+    from objnav.episode import EpisodeConfig
     from replay.doctor import diagnose
-    from replay.engine import Nodes, check_verifiable, recorded_start, replay_log, verify
+    from replay.engine import replay_log
+    from replay.modes import Nodes
     from replay.reader import LogReader
+    from replay.verify import check_verifiable, recorded_start, verify
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     path = next_free(args.out_dir, "demo")

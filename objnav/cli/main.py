@@ -7,7 +7,7 @@ import logging
 import os
 import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, NoReturn, cast
 
 from objnav import __version__
 from objnav.cli import (
@@ -28,6 +28,9 @@ from objnav.cli import (
     sim,
 )
 from objnav.cli.helpformat import DefaultsHelpFormatter
+
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 from objnav.errors import ObjnavError
 
 PROG = "objnav"
@@ -46,9 +49,12 @@ class OneLineParser(argparse.ArgumentParser):
     """Usage errors as one line (with a pointer to --help) instead of the usage block; help
     through the one formatter that names every option's default."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
-        super().__init__(*args, **kwargs)
+    def _get_formatter(self) -> argparse.HelpFormatter:
+        # A parser given its own formatter (RawDescription…) keeps it; every other one names
+        # every option's default.
+        if self.formatter_class is argparse.HelpFormatter:
+            return DefaultsHelpFormatter(prog=self.prog)
+        return super()._get_formatter()
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -62,7 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="show debug messages")
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    # Every subcommand's parser is a OneLineParser; the table is typed as argparse's.
+    commands = cast("Commands", parser.add_subparsers(dest="command", metavar="COMMAND",
+                                                      parser_class=OneLineParser))
     commands.required = True
     for register in COMMANDS:
         register(commands)

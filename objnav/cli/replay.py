@@ -6,10 +6,11 @@ import argparse
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import (
+    Commands,
     add_json_argument,
     finite_float,
     positive_float,
@@ -18,12 +19,17 @@ from objnav.cli.args import (
     workers,
 )
 
+if TYPE_CHECKING:
+    from replay.changes import Changes
+    from replay.reader import LogReader
+    from replay.realrun import RealRunConfig
+
 NS_PER_S = 1_000_000_000
 # As objnav log cat: times at or above this are absolute UNIX times, below it seconds from the start.
 ABSOLUTE_TIME_S = 1e9
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     from objnav.strategy import Strategy
     from replay.modes import RAY_EXTRA, BatchEngine, DetectionSource
 
@@ -114,16 +120,28 @@ def _finite_settings(settings: tuple[tuple[str, str], ...]) -> tuple[tuple[str, 
     return settings
 
 
-def _changes(args: argparse.Namespace) -> Any:
-    from replay.engine import Changes, parse_settings
+def _changes(args: argparse.Namespace) -> Changes:
+    """What ``replay`` changes: every what-if flag."""
+    from replay.changes import Changes
 
-    # resim shares this; it has no target or real-run flags.
-    return Changes(args.strategy, _finite_settings(parse_settings(args.settings)), args.model,
-                   target=getattr(args, "target", None),
-                   detections=getattr(args, "detector", None), weights=getattr(args, "weights", None),
-                   camera_height_m=getattr(args, "camera_height", None),
-                   camera_pitch_rad=getattr(args, "camera_pitch", None),
-                   ground_plane=getattr(args, "ground_plane", None))
+    return Changes(args.strategy, _settings(args), args.model, target=args.target,
+                   detections=args.detector, weights=args.weights,
+                   camera_height_m=args.camera_height, camera_pitch_rad=args.camera_pitch,
+                   ground_plane=args.ground_plane)
+
+
+def _resim_changes(args: argparse.Namespace) -> Changes:
+    """What ``resim`` changes: the strategy, settings and model (a sim log has no real-run
+    flags, and its target is the episode's)."""
+    from replay.changes import Changes
+
+    return Changes(args.strategy, _settings(args), args.model)
+
+
+def _settings(args: argparse.Namespace) -> tuple[tuple[str, str], ...]:
+    from replay.settings import parse_settings
+
+    return _finite_settings(parse_settings(args.settings))
 
 
 def _start_ns(value: float | None, log_start_ns: int) -> int | None:
@@ -134,7 +152,7 @@ def _start_ns(value: float | None, log_start_ns: int) -> int | None:
     return log_start_ns + round(value * NS_PER_S)
 
 
-def check_replayable(reader: Any) -> None:
+def check_replayable(reader: LogReader) -> None:
     """Refuse, in one line, a log that has nothing a replay can rebuild, before the engine
     would take it for something else."""
     from replay.errors import ReplayError
@@ -197,7 +215,7 @@ def run_batch(args: argparse.Namespace) -> int:
     return 0 if all(row.status in accepted for row in rows) else 1
 
 
-def _describe_real(config: Any) -> str:
+def _describe_real(config: RealRunConfig) -> str:
     from replay.realrun import MountSource
 
     mount = ("a hand-held camera, its own base: /slam/pose is the camera's pose"
@@ -212,20 +230,15 @@ def _describe_real(config: Any) -> str:
 
 
 def run_one(args: argparse.Namespace) -> int:
-    from replay.engine import (
-        Nodes,
-        Snapshots,
-        check_verifiable,
-        copied_topics,
-        recorded_start,
-        replay_log,
-        verify,
-        write_replayed,
-    )
+    from replay.engine import Snapshots, replay_log
     from replay.errors import ReplayError
+    from replay.modes import Nodes
     from replay.reader import LogReader
+    from replay.realrun import RealRunConfig
     from replay.sources import fetched, is_local
     from replay.tracking import replayed_tracking
+    from replay.verify import check_verifiable, recorded_start, verify
+    from replay.writing import copied_topics, write_replayed
 
     changes = _changes(args)
     snapshots = None
@@ -269,7 +282,7 @@ def run_one(args: argparse.Namespace) -> int:
     if tracking is not None:
         summary += f"; {tracking.describe()}"
     lines = [summary]
-    if result.real_run:
+    if isinstance(result.config, RealRunConfig):
         lines.append(_describe_real(result.config))
     if report is None:
         print("\n".join(lines))
@@ -306,7 +319,7 @@ def run_one(args: argparse.Namespace) -> int:
     return 0 if report.identical or (report.equivalent and not args.exact) else 1
 
 
-def register_resim(commands: Any) -> None:
+def register_resim(commands: Commands) -> None:
     from objnav.strategy import Strategy
 
     parser = commands.add_parser(
@@ -330,7 +343,7 @@ def register_resim(commands: Any) -> None:
 def run_resim(args: argparse.Namespace) -> int:
     from replay.resim import resimulate
 
-    changes = _changes(args)
+    changes = _resim_changes(args)
     original, new = resimulate(args.log, args.output, changes, overwrite=args.force)
     rows = [["", "outcome", "time (s)", "path (m)", "SPL"]]
     for name, outcome in (("original", original), ("resimulated", new)):

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import (
@@ -21,19 +22,24 @@ from objnav.cli.args import (
 )
 from objnav.cli.serve import add_live_arguments, log_writer
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from objnav.episode import EpisodeConfig
+    from recorders.sim.episode import EpisodeResult
+
 # A pose's coordinates (m) and yaw (rad); the scene loader bounds every scene well inside this.
 pose_value = finite_float(-1e4, 1e4)
 
 
-def camera_sides() -> tuple[Any, Any]:
+def camera_sides() -> tuple[Callable[[str], int], Callable[[str], int]]:
     """Argument types for the simulated camera's width and height, with its limits."""
-    from recorders.sim.camera import MAX_HEIGHT, MAX_WIDTH, MIN_HEIGHT, MIN_WIDTH
+    from objnav.world.camera import MAX_HEIGHT, MAX_WIDTH, MIN_HEIGHT, MIN_WIDTH
 
     return (bounded_int(MIN_WIDTH, MAX_WIDTH, what="a number of pixels"),
             bounded_int(MIN_HEIGHT, MAX_HEIGHT, what="a number of pixels"))
 
 
-def add_record_sim(sources: Any) -> None:
+def add_record_sim(sources: Commands) -> None:
     from objnav.strategy import Strategy
 
     width, height = camera_sides()
@@ -77,10 +83,10 @@ def add_record_sim(sources: Any) -> None:
     sim.set_defaults(run=run_record_sim)
 
 
-def episode_config(args: argparse.Namespace) -> Any:
+def config_from_flags(args: argparse.Namespace) -> EpisodeConfig:
+    from objnav.episode import EpisodeConfig
     from objnav.perception.oracle import OracleConfig
-    from recorders.sim.camera import CameraConfig
-    from recorders.sim.episode import EpisodeConfig
+    from objnav.world.camera import CameraConfig
     from recorders.sim.errors import SimError
 
     try:
@@ -96,9 +102,9 @@ def episode_config(args: argparse.Namespace) -> Any:
                          camera=camera, oracle=oracle)
 
 
-def episode_inputs(config: Any) -> list[Path]:
+def episode_inputs(config: EpisodeConfig) -> list[Path]:
     """The files an episode reads: its scene and, when it is a file, its semantic model."""
-    from recorders.sim.episode import resolve_scene
+    from objnav.world.scene import resolve_scene
 
     inputs = [resolve_scene(config.scene)]
     if Path(config.model).is_file():
@@ -106,18 +112,19 @@ def episode_inputs(config: Any) -> list[Path]:
     return inputs
 
 
-def record_episode(config: Any, output: Path, force: bool, png: Path | None,
-                   live_port: int | None = None) -> Any:
+def record_episode(config: EpisodeConfig, output: Path, force: bool, png: Path | None,
+                   live_port: int | None = None) -> EpisodeResult:
     """Run and record one episode with a progress bar; returns its result."""
     import time
     from importlib import import_module
 
     from tqdm import tqdm
 
+    from objnav.episode import model_bytes
     from objnav.outputs import atomic_path, check_outputs
-    from recorders.sim.episode import model_bytes, resolve_scene, target_footprints
+    from objnav.world.scene import load_scene, resolve_scene
+    from objnav.world.starts import target_footprints
     from recorders.sim.plot import plot_episode
-    from recorders.sim.scene import load_scene
 
     picture = png or output.with_suffix(".png")
     inputs = episode_inputs(config)
@@ -156,7 +163,7 @@ def record_episode(config: Any, output: Path, force: bool, png: Path | None,
 
 
 def run_record_sim(args: argparse.Namespace) -> int:
-    config = episode_config(args)
+    config = config_from_flags(args)
     result = record_episode(config, args.output, args.force, args.png,
                             args.port if args.live else None)
     if args.json:
@@ -167,7 +174,8 @@ def run_record_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-def episode_json(log: Path, picture: Path, config: Any, result: Any) -> dict[str, Any]:
+def episode_json(log: Path, picture: Path, config: EpisodeConfig,
+                 result: EpisodeResult) -> dict[str, object]:
     """How a recorded episode ended, as `record sim --json` prints it."""
     return {"log": log, "png": picture, "source": "sim", "scene": config.scene,
             "target": config.target, "strategy": config.strategy, "seed": config.seed,
@@ -178,7 +186,7 @@ def episode_json(log: Path, picture: Path, config: Any, result: Any) -> dict[str
             "messages": result.messages}
 
 
-def register_scene(commands: Any) -> None:
+def register_scene(commands: Commands) -> None:
     width, height = camera_sides()
     parser = commands.add_parser("scene", help="check and generate scene files")
     tools = parser.add_subparsers(dest="scene_command", metavar="TOOL", parser_class=type(parser))
@@ -214,9 +222,8 @@ def register_scene(commands: Any) -> None:
 
 
 def run_scene_check(args: argparse.Namespace) -> int:
-    from recorders.sim.episode import resolve_scene
-    from recorders.sim.reachability import free_space
-    from recorders.sim.scene import load_scene
+    from objnav.world.reachability import free_space
+    from objnav.world.scene import load_scene, resolve_scene
 
     path = resolve_scene(args.scene)
     scene = load_scene(path)
@@ -230,8 +237,8 @@ def run_scene_check(args: argparse.Namespace) -> int:
 
 def run_scene_generate(args: argparse.Namespace) -> int:
     from objnav.outputs import check_output, write_bytes
+    from objnav.world.scene import dump_scene
     from recorders.sim.generator import generate_scene
-    from recorders.sim.scene import dump_scene
 
     check_output(args.output, overwrite=args.force)
     scene = generate_scene(args.seed)
@@ -246,10 +253,9 @@ def run_scene_render(args: argparse.Namespace) -> int:
     import numpy as np
 
     from objnav.outputs import check_outputs, write_bytes
-    from recorders.sim.camera import CameraConfig
-    from recorders.sim.episode import resolve_scene
+    from objnav.world.camera import CameraConfig
+    from objnav.world.scene import load_scene, resolve_scene
     from recorders.sim.errors import SimError
-    from recorders.sim.scene import load_scene
     from recorders.sim.world import SimWorld
 
     source = resolve_scene(args.scene)

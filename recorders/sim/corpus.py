@@ -9,9 +9,9 @@ import numpy as np
 
 from objnav.perception import CameraFrame, OracleConfig, OracleDetector
 from objnav.semantic.corpus import ImageObjects
-from recorders.sim.camera import CameraConfig
+from objnav.world.camera import CameraConfig
+from objnav.world.reachability import free_space
 from recorders.sim.generator import generate_scene
-from recorders.sim.reachability import free_space
 from recorders.sim.world import SimWorld, instance_table
 
 

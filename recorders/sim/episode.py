@@ -2,17 +2,17 @@
 
 Each control step at time t: camera topics (on camera ticks), odometry and ground truth are
 published at t; the brain's outputs are logged at t; the success test runs; then the robot
-executes /cmd_vel for one step. Randomness comes from one seed, split per consumer.
+executes /cmd_vel for one step. Randomness comes from one seed, split per consumer
+(``objnav.episode.episode_seeds``); the brain is the one ``objnav.episode`` assembles.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import partial
 from pathlib import Path
@@ -20,36 +20,21 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from objnav.brain import Brain, BrainConfig
-from objnav.mapping import MappingConfig
+from objnav.episode import EpisodeConfig, episode_brain, episode_seeds, load_model_bytes, model_bytes
 from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.messages.frames import LEGACY_CAMERA_FRAME
 from objnav.messages.frames import Frame as TfFrame
-from objnav.paths import datasets_dir
-from objnav.perception.oracle import OracleConfig, OracleDetector
-from objnav.policy import (
-    USES_GROUND_TRUTH,
-    USES_MODEL,
-    GroundTruth,
-    PolicyConfig,
-    PolicyError,
-    Strategy,
-    make_policy,
-)
-from objnav.semantic.errors import SemanticError
-from objnav.semantic.model import SemanticModel
-from objnav.semantic.paper import resolve_model
-from objnav.slam import SlamConfig
+from objnav.policy import USES_MODEL
 from objnav.tf import ground_truth_tf, static_tf
+from objnav.world.geometry import Rect
+from objnav.world.reachability import free_space
+from objnav.world.robot import PlanarPose
+from objnav.world.scene import Scene, load_scene, resolve_scene
+from objnav.world.starts import sample_start, target_footprints
 from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
-from recorders.sim.camera import CameraConfig
-from recorders.sim.errors import SceneError, SimError
-from recorders.sim.geometry import Rect
 from recorders.sim.paths import shortest_path_length, spl
-from recorders.sim.reachability import FreeSpace, distance_to_rects, free_space, rasterise
-from recorders.sim.robot import PlanarPose, Robot, RobotConfig
-from recorders.sim.scene import Scene, load_scene
+from recorders.sim.robot import Robot
 
 if TYPE_CHECKING:
     from recorders.sim.world import Frame, SimWorld
@@ -70,84 +55,6 @@ class FailureCause(StrEnum):
     NEVER_SAW_TARGET = "never saw the target"
     SAW_TARGET_NOT_REACHED = "saw the target but did not reach it"
     STUCK = "stuck"
-
-
-class Localisation(StrEnum):
-    SLAM = "slam"  # RGB-D visual odometry, wheel odometry as prior and fallback
-    ODOMETRY = "odometry"  # the wheel odometry alone
-
-
-@dataclass(frozen=True)
-class EpisodeConfig:
-    scene: str = "apartment"
-    target: str = "cup"
-    strategy: Strategy = Strategy.RANDOM
-    seed: int = 0
-    max_time_s: float = 300.0
-    control_rate_hz: float = 10.0
-    camera_rate_hz: float = 5.0
-    success_radius_m: float = 1.0
-    min_start_distance_m: float = 3.0
-    # The semantic model (a name from datasets/models or a path), for strategies that use one.
-    model: str = "default"
-    localisation: Localisation = Localisation.SLAM
-    # The OctoMap and its passable grid, built on the SLAM keyframes (needs localisation slam).
-    mapping: bool = True
-    camera: CameraConfig = field(default_factory=CameraConfig)
-    robot: RobotConfig = field(default_factory=RobotConfig)
-    oracle: OracleConfig = field(default_factory=OracleConfig)
-    # The TF tree (/tf, /tf_static, /ground_truth/tf, REP 105 frame names) and the detections
-    # drawn for Foxglove (/detections/annotations).
-    publish_tf: bool = True
-    annotate_detections: bool = True
-    # Whether the policy localises on the SLAM pose and plans on the map's grid (True) or on the
-    # wheel odometry and a grid it grows from depth (False).
-    policy_on_map: bool = False
-
-    def __post_init__(self) -> None:
-        if not 0 <= self.seed < 2**32:
-            raise SimError(f"the seed must be in 0..{2**32 - 1}, got {self.seed}")
-        if self.max_time_s <= 0:
-            raise SimError(f"max time must be positive, got {self.max_time_s}")
-        if self.camera_rate_hz <= 0 or self.control_rate_hz <= 0:
-            raise SimError("rates must be positive")
-        ratio = self.control_rate_hz / self.camera_rate_hz
-        if self.mapping and self.localisation is not Localisation.SLAM:
-            raise SimError("mapping needs localisation slam (the map is built on its keyframes)")
-        if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
-            raise SimError(f"the control rate ({self.control_rate_hz} Hz) must be a multiple of "
-                           f"the camera rate ({self.camera_rate_hz} Hz)")
-
-    @classmethod
-    def from_json(cls, text: str) -> EpisodeConfig:
-        """The configuration ``to_json`` wrote (the config.json attachment of a sim log)."""
-        try:
-            values = json.loads(text)
-            camera = CameraConfig(**values.pop("camera"))
-            robot = RobotConfig(**values.pop("robot"))
-            oracle = OracleConfig(**values.pop("oracle"))
-            strategy = Strategy(values.pop("strategy"))
-            # Logs from before localisation and mapping existed ran on the wheel odometry.
-            localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))
-            values.setdefault("mapping", False)
-            # Nor had they a TF tree or annotations; their camera frame was "camera".
-            values.setdefault("publish_tf", False)
-            values.setdefault("annotate_detections", False)
-            # Nor did their policy use the SLAM pose and the map.
-            values.setdefault("policy_on_map", False)
-            return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
-                       robot=robot, oracle=oracle)
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
-            raise SimError(f"not an episode configuration: {err}") from None
-
-    def to_json(self) -> str:
-        def plain(value: Any) -> Any:
-            if isinstance(value, dict):
-                return {k: plain(v) for k, v in sorted(value.items())}
-            if isinstance(value, list | tuple):
-                return [plain(v) for v in value]
-            return value.value if isinstance(value, StrEnum) else value
-        return json.dumps(plain(asdict(self)), indent=2, sort_keys=True)
 
 
 @dataclass
@@ -190,137 +97,6 @@ class EpisodeResult:
         return f"{head}, path {self.path_length_m:.2f} m"
 
 
-def resolve_scene(scene: str) -> Path:
-    """A scene name from datasets/scenes, or a path to a scene file."""
-    candidate = Path(scene)
-    if candidate.suffix == ".toml" or candidate.exists():
-        return candidate
-    named = datasets_dir() / "scenes" / f"{scene}.toml"
-    if not named.exists():
-        known = sorted(p.stem for p in (datasets_dir() / "scenes").glob("*.toml"))
-        raise SceneError(f"{scene}: no such scene (known: {', '.join(known)}; or give a path)")
-    return named
-
-
-def target_footprints(scene: Scene, target: str) -> list[Rect]:
-    rects = [f.footprint for f in scene.furniture if f.coco_class == target]
-    rects += [o.footprint for o in scene.objects if o.coco_class == target]
-    if not rects:
-        classes = sorted({cls for _, cls in scene.detectables()})
-        raise SimError(f"{scene.source or scene.name}: no {target!r} in the scene "
-                       f"(it has: {', '.join(classes)})")
-    return rects
-
-
-def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator,
-                 min_distance: float, success_radius: float) -> PlanarPose:
-    """A random pose the robot can leave (``FreeSpace.leavable``: its footprint clear and a
-    path as wide as the robot plus clearance from there to the target), at least
-    ``min_distance`` from the target. The draw is the one made before starts had to be
-    leavable, from every free cell connected to the target, and is made once more, among the
-    leavable cells only, when that one is not leavable: so every start drawn before that was
-    leavable stays the same, and each leavable cell is still as likely as any other."""
-    goal_regions: set[int] = set()
-    for rect in targets:
-        goal_regions |= space.regions_near(rect, success_radius)
-    rows, cols = np.nonzero(space.free & np.isin(space.regions, sorted(goal_regions)))
-    xs = space.origin[0] + (cols + 0.5) * space.resolution  # as FreeSpace.centre computes them
-    ys = space.origin[1] + (rows + 0.5) * space.resolution
-    distance = distance_to_rects(targets, xs, ys)
-    for k in np.nonzero(np.abs(distance - min_distance) < 1e-9)[0]:  # a tie: the exact method
-        distance[k] = min(r.distance_to_point(float(xs[k]), float(ys[k])) for r in targets)
-    far = distance >= min_distance
-    candidates = [(int(row), int(col)) for row, col in zip(rows[far], cols[far], strict=True)]
-    leavable = space.leavable(targets, success_radius)
-    valid = [k for k, cell in enumerate(candidates) if leavable[cell]]
-    if not valid:
-        raise SimError("no start pose the robot can leave reaches the target from "
-                       f"{min_distance} m or more away")
-    pick = int(rng.integers(len(candidates)))
-    if not leavable[candidates[pick]]:
-        pick = valid[int(rng.integers(len(valid)))]
-    x, y = space.centre(*candidates[pick])
-    return PlanarPose(x, y, float(rng.uniform(-math.pi, math.pi)))
-
-
-def _seeds(seed: int) -> list[np.random.SeedSequence]:
-    """The episode's seed split per consumer: start, odometry, depth noise, detector, policy."""
-    return list(np.random.SeedSequence(seed).spawn(5))
-
-
-def model_bytes(config: EpisodeConfig) -> bytes | None:
-    """The model file the episode's strategy uses (attached to its log), or None."""
-    if config.strategy not in USES_MODEL:
-        return None
-    try:
-        return resolve_model(config.model).read_bytes()
-    except (SemanticError, OSError) as err:
-        raise SimError(f"model {config.model!r}: {err}") from None
-
-
-def load_model_bytes(data: bytes | None, origin: str) -> SemanticModel | None:
-    if data is None:
-        return None
-    try:
-        return SemanticModel.from_json(json.loads(data.decode("utf-8")), origin)
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise SimError(f"{origin}: not JSON: {err}") from None
-
-
-def ground_truth(config: EpisodeConfig, scene: Scene) -> GroundTruth:
-    """What the oracle strategy knows: the episode's start pose (drawn as run_episode draws it),
-    the true free space and the target footprints, all in the scene's frame."""
-    space = free_space(scene, config.robot.radius_m)
-    targets = target_footprints(scene, config.target)
-    start = sample_start(space, targets, np.random.default_rng(_seeds(config.seed)[0]),
-                         config.min_start_distance_m, config.success_radius_m)
-    return GroundTruth(start=(start.x, start.y, start.yaw), free=space.free, origin=space.origin,
-                       resolution=space.resolution,
-                       targets=tuple((r.cx, r.cy, r.sx, r.sy, r.yaw) for r in targets),
-                       success_radius_m=config.success_radius_m,
-                       obstacles=rasterise(scene.obstacles(), space.origin, space.free.shape,
-                                           space.resolution))
-
-
-def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None,
-                  model: SemanticModel | None = None, scene: Scene | None = None) -> Brain:
-    """The brain of an episode, as built live and as rebuilt for replay; without an instance
-    table it has no detector and reads /detections (policy-only replay). Strategies given the
-    ground truth read it from ``scene`` (by default the scene ``config`` names)."""
-    detector_seed, policy_seed = _seeds(config.seed)[3:]
-    detector = None if instance_classes is None else OracleDetector(
-        instance_classes, config.oracle,
-        seed=int(np.random.default_rng(detector_seed).integers(2**31)))
-    if config.strategy in USES_MODEL and model is None:
-        raise SimError(f"strategy {config.strategy.value} needs a semantic model")
-    truth = None
-    if config.strategy in USES_GROUND_TRUTH:
-        truth = ground_truth(config, scene or load_scene(resolve_scene(config.scene)))
-    try:
-        policy = make_policy(config.strategy, PolicyConfig(
-            target=config.target, model=model, ground_truth=truth,
-            max_linear_mps=config.robot.max_linear_mps,
-            max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m),
-            np.random.default_rng(policy_seed))
-    except PolicyError as err:
-        raise SimError(f"strategy {config.strategy.value}: {err}") from None
-    slam = (SlamConfig(camera_height_m=config.camera.height_m,
-                       camera_pitch_rad=config.camera.pitch_rad)
-            if config.localisation is Localisation.SLAM else None)
-    # The simulated robot maps its lost frames' keyframes on the wheel odometry, as it always
-    # has (so logs recorded before the setting existed replay identical).
-    mapping = (MappingConfig(max_range_m=min(MappingConfig.max_range_m, config.camera.far_m),
-                             robot_radius_m=config.robot.radius_m, lost_keyframes=True)
-               if config.mapping else None)
-    return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
-                                               camera_pitch_rad=config.camera.pitch_rad,
-                                               robot_radius_m=config.robot.radius_m,
-                                               slam=slam, mapping=mapping,
-                                               publish_tf=config.publish_tf,
-                                               annotate_detections=config.annotate_detections,
-                                               policy_on_map=config.policy_on_map))
-
-
 def target_in_view(frame: Frame, target_ids: set[int], min_pixels: int) -> bool:
     counts = np.bincount(frame.instances.reshape(-1))
     return any(i < len(counts) and counts[i] >= min_pixels for i in target_ids)
@@ -357,7 +133,7 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
     scene = load_scene(scene_path)
     targets = target_footprints(scene, config.target)
     start_rng, odom_rng, depth_rng = (np.random.default_rng(s)
-                                      for s in _seeds(config.seed)[:3])
+                                      for s in episode_seeds(config.seed)[:3])
     space = free_space(scene, config.robot.radius_m)
     start = sample_start(space, targets, start_rng, config.min_start_distance_m,
                          config.success_radius_m)

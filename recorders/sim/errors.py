@@ -1,11 +1,8 @@
 """Errors of the simulator."""
 
+from objnav.world.errors import EpisodeError
 from recorders.errors import RecorderError
 
 
-class SceneError(RecorderError):
-    """A scene file that does not describe a valid apartment (file and line in the message)."""
-
-
-class SimError(RecorderError):
-    """A simulation that cannot run as configured."""
+class SimError(RecorderError, EpisodeError):
+    """A simulation that cannot run as configured (an episode error, raised by the simulator)."""

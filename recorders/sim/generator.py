@@ -9,11 +9,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from recorders.sim.errors import SceneError
-from recorders.sim.geometry import Rect, rects_overlap
-from recorders.sim.reachability import FreeSpace, free_space
-from recorders.sim.robot import RobotConfig
-from recorders.sim.scene import (
+from objnav.world.errors import SceneError
+from objnav.world.geometry import Rect, rects_overlap
+from objnav.world.reachability import FreeSpace, free_space
+from objnav.world.robot import RobotConfig
+from objnav.world.scene import (
     Door,
     Furniture,
     Room,

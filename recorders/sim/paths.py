@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from recorders.sim.geometry import Rect
-from recorders.sim.reachability import FreeSpace
+from objnav.world.geometry import Rect
+from objnav.world.reachability import FreeSpace
 
 
 def shortest_path_length(space: FreeSpace, x: float, y: float, targets: list[Rect],

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.patches import Polygon, Rectangle
 
-from recorders.sim.scene import Scene
+from objnav.world.scene import Scene
 
 ROOM_COLOURS = {"kitchen": "#fbe8c8", "office": "#dbe9f6", "bedroom": "#efdcf2",
                 "corridor": "#eeeeee", "living room": "#e1f2dc", "dining room": "#f6e0d4",

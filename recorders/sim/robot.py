@@ -3,38 +3,17 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from objnav.messages.convert import Velocity
-from recorders.sim.geometry import Rect, clearance
+from objnav.world.geometry import Rect, clearance
+from objnav.world.robot import PlanarPose, RobotConfig
 
 # Motion is integrated in steps no longer than this, far below the robot's radius, so that no
 # speed can carry the footprint across a wall between two checks.
 MAX_STEP_M = 0.01
 MAX_TURN_STEP_RAD = 0.05
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """Turtlebot3 Waffle-like limits and footprint."""
-
-    radius_m: float = 0.18
-    max_linear_mps: float = 0.26
-    max_angular_rps: float = 1.82
-    # Odometry error: scale errors and a noise per metre / radian travelled (seeded).
-    odom_linear_scale_error: float = 0.01
-    odom_angular_scale_error: float = 0.02
-    odom_noise_per_m: float = 0.005
-    odom_noise_per_rad: float = 0.005
-
-
-@dataclass
-class PlanarPose:
-    x: float
-    y: float
-    yaw: float
 
 
 def wrap_angle(angle: float) -> float:

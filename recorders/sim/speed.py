@@ -11,9 +11,10 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from objnav.episode import EpisodeConfig, Localisation
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, EpisodeResult, Localisation, run_episode
+from recorders.sim.episode import EpisodeResult, run_episode
 
 TARGET_RTF = 10.0
 

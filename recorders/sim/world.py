@@ -16,9 +16,10 @@ with quiet_stdout():  # PyBullet prints its build time from C on import
     import pybullet
 
 from objnav.messages.convert import depth_to_millimetres
-from recorders.sim.camera import CameraConfig, kinect_noise
-from recorders.sim.geometry import Rect, rects_overlap
-from recorders.sim.scene import Scene, Shape
+from objnav.world.camera import CameraConfig
+from objnav.world.geometry import Rect, rects_overlap
+from objnav.world.scene import Scene, Shape
+from recorders.sim.camera import kinect_noise
 from recorders.sim.textures import texture_file
 
 WALL_PIECE_M = 1.5

@@ -9,10 +9,11 @@ import pytest
 from bench.maps import Anchor, evaluate_map
 from bench.slam_sim import measure_plan
 from objnav.cli.main import main
+from objnav.episode import EpisodeConfig, Localisation
 from objnav.mapping import OccupancyOctree
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, Localisation, run_episode
+from recorders.sim.episode import run_episode
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from objnav.episode import EpisodeConfig
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
+from recorders.sim.episode import run_episode
 
 SHORT_RUN = EpisodeConfig(seed=2, max_time_s=8.0, camera=CameraConfig(width=128, height=96))
 

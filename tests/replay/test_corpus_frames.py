@@ -7,11 +7,12 @@ from pathlib import Path
 import pytest
 
 from objnav.cli.main import main
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic, convert
 from objnav.semantic.model import SemanticModel
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
+from recorders.sim.episode import run_episode
 from replay.corpus_frames import saved_images
 from replay.errors import ReplayError
 from replay.reader import LogReader

@@ -10,6 +10,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from objnav.episode import EpisodeConfig
 from objnav.hashing import file_sha256
 from objnav.messages import Topic, deserialize, serialize
 from objnav.messages import convert as c
@@ -17,11 +18,12 @@ from objnav.messages.annotations import annotations_from_msg, annotations_msg, l
 from objnav.perception import TorchScriptConfig, TorchScriptDetector
 from objnav.perception.letterbox import fit_image
 from objnav.perception.regions import box_pixels
+from objnav.world.camera import CameraConfig
 from recorders.mcap import RUN_METADATA, LogWriter, RunMetadata
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
+from recorders.sim.episode import run_episode
 from replay.detect import run_detector
-from replay.engine import Nodes, replay_log
+from replay.engine import replay_log
+from replay.modes import Nodes
 from replay.reader import LogReader
 from tests.objnav.cli.test_cli import assert_one_line_error
 from tests.objnav.cli.test_cli import run as cli

@@ -7,13 +7,17 @@ from pathlib import Path
 import pytest
 
 from objnav.cli.main import main
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
+from objnav.world.camera import CameraConfig
 from recorders.mcap import Attachment, LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
-from replay.engine import Changes, apply_setting, replay_log, verify
+from recorders.sim.episode import run_episode
+from replay.changes import Changes
+from replay.engine import replay_log
 from replay.errors import ReplayError
 from replay.reader import LogReader
+from replay.settings import apply_setting
+from replay.verify import verify
 from tests.replay.rewrite import without_topic
 
 
@@ -172,7 +176,7 @@ def test_resim_without_change_reproduces_the_log(sim_log: Path, tmp_path: Path,
 
 def test_policy_only_replay_on_logged_detections(sim_log: Path, tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    from replay.engine import Nodes
+    from replay.modes import Nodes
 
     with LogReader(sim_log) as reader:
         result = replay_log(reader, nodes=Nodes.POLICY)
@@ -189,7 +193,7 @@ def test_slam_status_comes_with_every_pose_and_old_logs_verify_without_it(
         sim_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from objnav.messages import convert as c
     from objnav.messages import deserialize
-    from replay.engine import Nodes
+    from replay.modes import Nodes
 
     with LogReader(sim_log) as reader:
         statuses = [c.slam_status_from_msg(m.message) for m in reader.messages([Topic.SLAM_STATUS])]

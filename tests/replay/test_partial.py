@@ -12,7 +12,9 @@ import pytest
 from objnav.cli.main import main
 from objnav.messages import Topic
 from recorders.mcap import Attachment, LogWriter, WriterOptions
-from replay.engine import Changes, Nodes, Snapshots, replay_log, verify
+from replay.changes import Changes
+from replay.engine import Snapshots, replay_log
+from replay.modes import Nodes
 from replay.reader import LogReader
 from replay.snapshot import (
     SnapshotError,
@@ -22,6 +24,7 @@ from replay.snapshot import (
     read_header,
     write_snapshot,
 )
+from replay.verify import verify
 
 NS = 1_000_000_000
 

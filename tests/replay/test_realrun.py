@@ -17,7 +17,8 @@ from objnav.messages import convert as c
 from objnav.policy import Strategy
 from objnav.slam import SlamConfig
 from objnav.slam.geometry import camera_in_base
-from replay.engine import Changes, Snapshots, replay_log
+from replay.changes import Changes
+from replay.engine import Snapshots, replay_log
 from replay.errors import ReplayError
 from replay.reader import LogMessage, LogReader
 from replay.realrun import (

@@ -11,13 +11,15 @@ import numpy as np
 import pytest
 
 from objnav.cli.main import main
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.messages.typestore import typestore
 from objnav.slam.geometry import invert, matrix_from_pose
-from recorders.sim.episode import EpisodeConfig
-from replay.engine import Nodes, replay_log, verify
+from replay.engine import replay_log
+from replay.modes import Nodes
 from replay.poses import read_poses
 from replay.reader import LogReader
+from replay.verify import verify
 from tests.replay.bags import write_bag
 
 BEFORE_TF = Path(__file__).resolve().parents[1] / "data" / "sim-before-tf" / "semantic-4s.mcap"

@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from objnav.episode import EpisodeConfig, ground_truth
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, PolicyError, Strategy, make_policy
 from objnav.policy.base import GroundTruth
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, Outcome, ground_truth, run_episode
-from recorders.sim.scene import load_scene
+from objnav.world.camera import CameraConfig
+from objnav.world.scene import load_scene
+from recorders.sim.episode import Outcome, run_episode
 from tests.objnav.policy.observations import observe
 from tests.recorders.sim.scenes import ONE_ROOM, write
 

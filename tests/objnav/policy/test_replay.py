@@ -6,13 +6,15 @@ from pathlib import Path
 
 import pytest
 
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.policy import Strategy
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
-from replay.engine import replay_log, verify
+from recorders.sim.episode import run_episode
+from replay.engine import replay_log
 from replay.reader import LogReader
+from replay.verify import verify
 from tests.recorders.sim.scenes import KITCHENETTE, write
 
 

@@ -14,8 +14,8 @@ from objnav.messages.convert import Intrinsics
 from objnav.paths import datasets_dir
 from objnav.slam import RgbdOdometry, SlamConfig, SlamError, TrackingStatus
 from objnav.slam.geometry import invert, planar, rotation_angle, yaw_of
-from recorders.sim.camera import CameraConfig
-from recorders.sim.scene import load_scene
+from objnav.world.camera import CameraConfig
+from objnav.world.scene import load_scene
 from recorders.sim.world import SimWorld
 
 # Poses in the apartment's kitchen looking at the counter (x, y, yaw), and a move from there.

@@ -5,13 +5,15 @@ from __future__ import annotations
 from itertools import pairwise
 from pathlib import Path
 
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.messages.convert import time_from_msg
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EPOCH_NS, EpisodeConfig, run_episode
-from replay.engine import replay_log, verify
+from recorders.sim.episode import EPOCH_NS, run_episode
+from replay.engine import replay_log
 from replay.reader import LogReader
+from replay.verify import verify
 
 
 def test_a_sim_log_has_a_monotonic_clock_at_the_control_rate(tmp_path: Path) -> None:

@@ -7,11 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from objnav.episode import EpisodeConfig, Localisation
 from objnav.messages import Topic
+from objnav.world.camera import CameraConfig
+from objnav.world.errors import EpisodeError
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, FailureCause, Localisation, Outcome, run_episode
-from recorders.sim.errors import SimError
+from recorders.sim.episode import FailureCause, Outcome, run_episode
 from replay.reader import LogReader
 from tests.recorders.sim.scenes import ONE_ROOM, write
 
@@ -94,11 +95,11 @@ def test_timeout_names_its_cause() -> None:
 
 
 def test_bad_configuration_is_a_sim_error(tmp_path: Path) -> None:
-    with pytest.raises(SimError, match="no 'giraffe' in the scene"):
+    with pytest.raises(EpisodeError, match="no 'giraffe' in the scene"):
         run_episode(EpisodeConfig(target="giraffe", max_time_s=1.0, camera=SMALL_CAMERA))
-    with pytest.raises(SimError, match="multiple of the camera rate"):
+    with pytest.raises(EpisodeError, match="multiple of the camera rate"):
         EpisodeConfig(control_rate_hz=10.0, camera_rate_hz=3.0)
-    with pytest.raises(SimError, match="mapping needs localisation slam"):
+    with pytest.raises(EpisodeError, match="mapping needs localisation slam"):
         EpisodeConfig(localisation=Localisation.ODOMETRY, mapping=True)
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from objnav.episode import EpisodeConfig
 from objnav.messages import Topic, spec_for
 from objnav.messages import convert as c
 from objnav.messages.frames import Frame
@@ -18,13 +19,13 @@ from objnav.messages.typestore import typestore
 from objnav.policy import Strategy
 from objnav.slam.geometry import matrix_from_pose
 from objnav.tf import Transform, tf_message_from_msg
+from objnav.world.camera import CameraConfig
 from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, run_episode
-from replay.engine import ADDED_OUTPUTS
+from recorders.sim.episode import run_episode
 from replay.jsonify import to_jsonable
 from replay.reader import LogReader
 from replay.rounding import rounding_difference
+from replay.verify import ADDED_OUTPUTS
 from tests.recorders.bags.test_foxglove_layout import load_layout
 
 CONFIG = EpisodeConfig(seed=4, max_time_s=3.0, strategy=Strategy.SEMANTIC,

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from objnav.cli.main import main
+from objnav.world.reachability import free_space
+from objnav.world.scene import RoomType, dump_scene, load_scene
 from recorders.sim.generator import _all_rooms_reachable, generate_scene
-from recorders.sim.reachability import free_space
-from recorders.sim.scene import RoomType, dump_scene, load_scene
+from tests.objnav.world.test_reachability import POCKET
 from tests.recorders.sim.scenes import write
-from tests.recorders.sim.test_reachability import POCKET
 
 
 def test_same_seed_same_bytes() -> None:

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from objnav.messages.convert import Velocity
-from recorders.sim.geometry import Rect
-from recorders.sim.robot import PlanarPose, Robot, RobotConfig
+from objnav.world.geometry import Rect
+from objnav.world.robot import PlanarPose, RobotConfig
+from recorders.sim.robot import Robot
 
 WALL = Rect(3.0, 0.0, 0.1, 10.0)  # inner face at x = 2.95
 

@@ -10,23 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from objnav.episode import EpisodeConfig, Localisation
+from objnav.episode import episode_seeds as _seeds
 from objnav.policy import POLICIES, Strategy
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import (
-    EpisodeConfig,
-    Localisation,
-    _seeds,
-    resolve_scene,
-    run_episode,
-    sample_start,
-    target_footprints,
-)
+from objnav.world.camera import CameraConfig
+from objnav.world.geometry import clearance
+from objnav.world.reachability import free_space
+from objnav.world.scene import dump_scene, load_scene, resolve_scene
+from objnav.world.starts import sample_start, target_footprints
+from recorders.sim.episode import run_episode
 from recorders.sim.generator import generate_scene
-from recorders.sim.geometry import clearance
-from recorders.sim.reachability import free_space
-from recorders.sim.scene import dump_scene, load_scene
+from tests.objnav.world.test_reachability import POCKET, in_pocket
 from tests.recorders.sim.scenes import write
-from tests.recorders.sim.test_reachability import POCKET, in_pocket
 
 RADIUS = 0.18
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from objnav.perception import CameraFrame, OracleDetector
-from recorders.sim.camera import CameraConfig
-from recorders.sim.scene import load_scene
+from objnav.world.camera import CameraConfig
+from objnav.world.scene import load_scene
 from recorders.sim.world import SimWorld, instance_table
 from tests.recorders.sim.scenes import EMPTY_ROOM, ONE_ROOM, write
 
@@ -92,7 +92,7 @@ def test_instance_masks_agree_with_detections(tmp_path: Path) -> None:
 
 def test_culling_never_changes_a_pixel() -> None:
     from objnav.paths import datasets_dir
-    from recorders.sim.reachability import free_space
+    from objnav.world.reachability import free_space
 
     scene = load_scene(datasets_dir() / "scenes" / "apartment.toml")
     camera = CameraConfig(width=160, height=120)

@@ -12,8 +12,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from recorders.sim.geometry import Rect
-from recorders.sim.scene import Scene
+from objnav.world.geometry import Rect
+from objnav.world.scene import Scene
 
 RESOLUTION_M = 0.05
 # Room a path leaves on either side of the robot's footprint (m). More than half a cell: the

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from recorders.sim.episode import target_footprints
-from recorders.sim.geometry import clearance
-from recorders.sim.reachability import PATH_CLEARANCE_M, free_space
-from recorders.sim.scene import load_scene
+from objnav.world.geometry import clearance
+from objnav.world.reachability import PATH_CLEARANCE_M, free_space
+from objnav.world.scene import load_scene
+from objnav.world.starts import target_footprints
 from tests.recorders.sim.scenes import write
 
 RADIUS = 0.18

@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 
 from objnav.paths import datasets_dir
-from recorders.sim.errors import SceneError
-from recorders.sim.reachability import free_space
-from recorders.sim.scene import RoomType, dump_scene, load_scene, parse_scene
+from objnav.world.errors import SceneError
+from objnav.world.reachability import free_space
+from objnav.world.scene import RoomType, dump_scene, load_scene, parse_scene
 from tests.recorders.sim.scenes import ONE_ROOM, write
 
 APARTMENT = datasets_dir() / "scenes" / "apartment.toml"

@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from objnav.coco import is_coco_class
-from recorders.sim.errors import SceneError
-from recorders.sim.geometry import Rect, RectIndex
+from objnav.paths import datasets_dir
+from objnav.world.errors import SceneError
+from objnav.world.geometry import Rect, RectIndex
 
 DEFAULT_WALL_HEIGHT = 2.5
 DEFAULT_WALL_THICKNESS = 0.1
@@ -565,3 +566,15 @@ def dump_scene(scene: Scene) -> str:
             lines.append(f"on = {_toml_value(o.on)}")
         lines += [f"yaw = {_toml_value(o.yaw)}", f"color = {_toml_value(o.color)}"]
     return "\n".join(lines) + "\n"
+
+
+def resolve_scene(scene: str) -> Path:
+    """A scene name from datasets/scenes, or a path to a scene file."""
+    candidate = Path(scene)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return candidate
+    named = datasets_dir() / "scenes" / f"{scene}.toml"
+    if not named.exists():
+        known = sorted(p.stem for p in (datasets_dir() / "scenes").glob("*.toml"))
+        raise SceneError(f"{scene}: no such scene (known: {', '.join(known)}; or give a path)")
+    return named

@@ -1,0 +1,27 @@
+"""The robot's body as an episode configures it (limits, footprint, odometry error) and its pose
+on the floor plan."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Turtlebot3 Waffle-like limits and footprint."""
+
+    radius_m: float = 0.18
+    max_linear_mps: float = 0.26
+    max_angular_rps: float = 1.82
+    # Odometry error: scale errors and a noise per metre / radian travelled (seeded).
+    odom_linear_scale_error: float = 0.01
+    odom_angular_scale_error: float = 0.02
+    odom_noise_per_m: float = 0.005
+    odom_noise_per_rad: float = 0.005
+
+
+@dataclass
+class PlanarPose:
+    x: float
+    y: float
+    yaw: float
