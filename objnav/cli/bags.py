@@ -8,11 +8,17 @@ import errno
 import sys
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli import rospackage
 from objnav.cli.args import add_json_argument
+
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from recorders.bags.summary import ImportSummary
+    from recorders.folders.camera import Preset
+    from recorders.folders.source import SourceFormat
 
 PROFILE_HELP = ("a shipped topic mapping in datasets/profiles (see --list-profiles); without "
                 "--profile or --map every topic of a supported type is kept under its own name, "
@@ -28,19 +34,19 @@ def _shipped_names() -> str:
         return "none found"
 
 
-def _formats() -> list[Any]:
+def _formats() -> list[SourceFormat]:
     from recorders.folders.source import SourceFormat
 
     return list(SourceFormat)
 
 
-def _presets() -> list[Any]:
+def _presets() -> list[Preset]:
     from recorders.folders.camera import Preset
 
     return list(Preset)
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     parser = commands.add_parser(
         "import", help="import ROS 1 / ROS 2 bags, a TUM RGB-D folder or an image folder",
         description="Reads ROS 1 .bag files, ROS 2 bag directories (sqlite3 or mcap) and bare "
@@ -194,7 +200,7 @@ def _import_bags(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_summary(summary: Any, as_json: bool, *, written: bool) -> bool:
+def _print_summary(summary: ImportSummary, as_json: bool, *, written: bool) -> bool:
     """The import's table, or its JSON document (the summary the log keeps, with whether the
     log was written); True when the human text goes on."""
     if as_json:
@@ -207,7 +213,7 @@ def _print_summary(summary: Any, as_json: bool, *, written: bool) -> bool:
 
 
 
-def _import_folder(args: argparse.Namespace, kind: Any) -> int:
+def _import_folder(args: argparse.Namespace, kind: SourceFormat) -> int:
     from recorders.bags.errors import BagError, IncompleteImportError
     from recorders.folders.camera import Preset
     from recorders.folders.imagefolder import read_image_folder

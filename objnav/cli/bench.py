@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import Any
 
 from objnav.cli import format as fmt
 from objnav.cli import slam_bench
 from objnav.cli.args import (
+    Commands,
     add_json_argument,
     bounded_int,
     duration,
@@ -21,7 +21,7 @@ from objnav.cli.args import (
 )
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     parser = commands.add_parser("bench", help="measure speed against baselines")
     suites = parser.add_subparsers(dest="suite", metavar="SUITE", parser_class=type(parser))
     suites.required = True

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import MAX_IMAGE_SIDE, add_json_argument, finite_float, positive_float
+
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
 
 def input_size(value: str) -> tuple[int, int]:
@@ -26,7 +29,7 @@ def input_size(value: str) -> tuple[int, int]:
 unit_interval = finite_float(0.0, 1.0)
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     from objnav.perception import LEARNED_DETECTORS, DetectorKind
     from objnav.perception.letterbox import Fit
     from objnav.perception.yolo import YoloLayout

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import add_json_argument, count
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
-def register(commands: Any) -> None:
+
+def register(commands: Commands) -> None:
     parser = commands.add_parser(
         "diff", help="compare the decisions, poses and maps of two logs",
         description="Aligns the /decision messages of A and B by log time and lists where the "

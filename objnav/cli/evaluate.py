@@ -7,14 +7,19 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import MAX_TIME_S, add_json_argument, count, finite_float, topic_name
 from objnav.cli.helpformat import RawDescriptionDefaultsHelpFormatter
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from objnav.evaluation.metrics import Statistics, TrajectoryEvaluation
+    from objnav.evaluation.trajectory import Trajectory
 
-def register(commands: Any) -> None:
+
+def register(commands: Commands) -> None:
     parser = commands.add_parser("eval", help="evaluate logs")
     kinds = parser.add_subparsers(dest="eval_command", metavar="WHAT", parser_class=type(parser))
     kinds.required = True
@@ -107,7 +112,7 @@ evo, consecutive associated pairs); per second is always evaluate_rpe.py's (evo 
 delta). Rotational errors are in degrees."""
 
 
-def _register_trajectory(kinds: Any) -> None:
+def _register_trajectory(kinds: Commands) -> None:
     # Plain strings and numbers here (the enums and defaults live in objnav.evaluation, which
     # is imported when the command runs, not when `objnav --help` builds the parser).
     parser = kinds.add_parser("trajectory", help="ATE and RPE against ground truth (TUM tools, evo)",
@@ -146,7 +151,7 @@ def _register_trajectory(kinds: Any) -> None:
     parser.set_defaults(run=run_trajectory)
 
 
-def _load(file: Path | None, topic: str | None, log: Path | None, flag: str) -> Any:
+def _load(file: Path | None, topic: str | None, log: Path | None, flag: str) -> Trajectory:
     from objnav.evaluation.errors import EvaluationError
     from objnav.evaluation.trajectory import read_tum
 
@@ -192,7 +197,7 @@ def run_trajectory(args: argparse.Namespace) -> int:
     return 0
 
 
-def _trajectory_report(evaluation: Any) -> list[str]:
+def _trajectory_report(evaluation: TrajectoryEvaluation) -> list[str]:
     ate = evaluation.ate
     matches, alignment = ate.matches, ate.alignment
     lines = [f"ground truth  {evaluation.gt.source}: {len(evaluation.gt)} poses over "
@@ -204,7 +209,7 @@ def _trajectory_report(evaluation: Any) -> list[str]:
              f"alignment     {alignment.method.value}, scale {alignment.scale:.6f}", ""]
     rows = [["", "definition", "pairs", "rmse", "mean", "median", "std", "min", "max"]]
 
-    def row(name: str, definition: str, stats: Any) -> None:
+    def row(name: str, definition: str, stats: Statistics) -> None:
         rows.append([name, definition, str(stats.count),
                      *(f"{v:.6f}" for v in (stats.rmse, stats.mean, stats.median, stats.std,
                                              stats.min, stats.max))])

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 from datetime import UTC, datetime
-from typing import Any
 
 from objnav.times import NS_PER_S, seconds
 
@@ -32,7 +31,7 @@ def duration(ns: int, digits: int = 3) -> str:
     return f"{seconds(ns, digits)} s"
 
 
-def json_text(document: Any) -> str:
+def json_text(document: object) -> str:
     """``document`` as the one JSON document of a command's --json output: indented, arrays in
     full, enums as values, paths as text, non-finite floats as null."""
     from replay.jsonify import to_jsonable
@@ -40,7 +39,7 @@ def json_text(document: Any) -> str:
     return json.dumps(to_jsonable(document, max_items=None), indent=2, allow_nan=False)
 
 
-def print_json(document: Any) -> None:
+def print_json(document: object) -> None:
     print(json_text(document))
 
 

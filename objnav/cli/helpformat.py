@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import enum
 from pathlib import Path
-from typing import Any
 
 DEFAULT_WORD = "(default"
 
@@ -14,7 +13,7 @@ DEFAULT_WORD = "(default"
 def default_text(action: argparse.Action) -> str | None:
     """The default an option's help names, or None where there is none worth naming (no
     default, a flag that is off, an empty list or text, a positional)."""
-    default: Any = action.default
+    default: object = action.default
     if (not action.option_strings or default is None or default is argparse.SUPPRESS
             or isinstance(default, bool) or default in ("", [], ())):
         return None

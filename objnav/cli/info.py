@@ -5,13 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import add_json_argument
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from replay.reader import LogReader, LogSummary
 
-def register(commands: Any) -> None:
+
+def register(commands: Commands) -> None:
     parser = commands.add_parser("info", help="summarise a log",
                                  description="Duration, size, compression, topics with types, "
                                              "counts and rates, attachments and metadata.")
@@ -35,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def slam_tracking(reader: Any) -> tuple[dict[str, Any], list[str]]:
+def slam_tracking(reader: LogReader) -> tuple[dict[str, object], list[str]]:
     """How many frames the log's SLAM tracked and lost (its /slam/status), as JSON and lines;
     nothing for a log without /slam/status."""
     from replay.tracking import logged_tracking
@@ -48,7 +52,7 @@ def slam_tracking(reader: Any) -> tuple[dict[str, Any], list[str]]:
             [f"{'SLAM:':<14}{counts.describe().removeprefix('SLAM: ')}"])
 
 
-def summary_json(summary: Any) -> dict[str, Any]:
+def summary_json(summary: LogSummary) -> dict[str, object]:
     return {
         "path": str(summary.path),
         "size_bytes": summary.size_bytes,
@@ -81,7 +85,7 @@ def summary_json(summary: Any) -> dict[str, Any]:
     }
 
 
-def summary_lines(summary: Any) -> list[str]:
+def summary_lines(summary: LogSummary) -> list[str]:
     chunks = summary.chunks
     compression = ", ".join(f"{name}: {count}" for name, count in chunks.by_compression.items())
     ratio = (f", ratio {chunks.uncompressed_bytes / chunks.compressed_bytes:.2f}"

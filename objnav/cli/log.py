@@ -6,17 +6,21 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import add_json_argument, positive_int, seconds, topic_name
+
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from replay.recover import RecoverReport
 
 NS_PER_S = 1_000_000_000
 # Window bounds at or above this are absolute UNIX times; below it, seconds from the log start.
 ABSOLUTE_TIME_S = 1e9
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     parser = commands.add_parser("log", help="check, repair and print logs",
                                  description="Tools for one log file.")
     tools = parser.add_subparsers(dest="log_command", metavar="TOOL",
@@ -85,7 +89,7 @@ def run_recover(args: argparse.Namespace) -> int:
     return 0
 
 
-def recover_line(report: Any) -> str:
+def recover_line(report: RecoverReport) -> str:
     """What recover saved and what it left, in one line."""
     parts = [f"saved {report.messages_saved} messages from {report.chunks_read} chunks"]
     if report.chunks_damaged:

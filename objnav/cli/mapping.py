@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     parser = commands.add_parser("map", help="the map of a run: export its OctoMap and grid")
     kinds = parser.add_subparsers(dest="map_command", metavar="WHAT", parser_class=type(parser))
     kinds.required = True

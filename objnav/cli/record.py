@@ -6,10 +6,10 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
 
 from objnav.cli import format as fmt
 from objnav.cli.args import (
+    Commands,
     add_json_argument,
     duration,
     field_of_view,
@@ -22,7 +22,7 @@ from objnav.cli.args import (
 )
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     from recorders.mcap.options import (
         DEFAULT_CHUNK_SIZE,
         DEFAULT_COMPRESSION,

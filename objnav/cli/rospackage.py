@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import add_json_argument
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
-def register_export(formats: Any) -> None:
+
+def register_export(formats: Commands) -> None:
     """Adds ``ros-package`` to the formats of ``objnav export``."""
     parser = formats.add_parser(
         "ros-package", help="the ROS 2 package objnav_msgs (colcon), for ros2 bag play and echo",

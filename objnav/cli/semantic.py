@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import IO, TYPE_CHECKING
 
 from objnav.cli import format as fmt
 from objnav.cli.args import (
+    Commands,
     add_json_argument,
     bounded_int,
     finite_float,
@@ -16,19 +17,29 @@ from objnav.cli.args import (
     seed,
     target_class,
 )
+from objnav.semantic.recipe import (
+    AUTO_EPOCH_WORDS,
+    DEFAULT_FIRST_SCENE,
+    DEFAULT_MIN_COUNT,
+    DEFAULT_SCENES,
+    DEFAULT_VIEWS,
+    HELD_OUT_FIRST_SCENE,
+    HELD_OUT_SEED,
+    HELD_OUT_VIEWS,
+    MIN_AUTO_EPOCHS,
+    auto_epochs,
+    default_min_count,
+)
 
-# The default model: views of generated apartments (seeds from 1000; the evaluation apartment
-# is hand-made and never among them).
-DEFAULT_SCENES = 40
-DEFAULT_FIRST_SCENE = 1000
-DEFAULT_VIEWS = 80
-DEFAULT_MIN_COUNT = 20
-HELD_OUT_FIRST_SCENE = 2000
-AUTO_EPOCH_WORDS = 20_000_000
+if TYPE_CHECKING:
+    from objnav.semantic.corpus import Corpus, ImageObjects
+    from objnav.semantic.importers import ImportReport
+    from objnav.semantic.model import SemanticModel
+    from objnav.semantic.training import TrainingParams
+
 # Generated scenes and views per scene a corpus may ask for (each view is a render).
 MAX_SCENES = 10_000
 MAX_VIEWS = 100_000
-MIN_AUTO_EPOCHS = 5
 
 
 def _add_sources(parser: argparse.ArgumentParser, *, logs: bool, corpus: bool) -> None:
@@ -57,7 +68,7 @@ def _add_filters(parser: argparse.ArgumentParser) -> None:
                         help="keep one place type (kitchen, office, ...)")
 
 
-def _images(args: argparse.Namespace) -> Any:
+def _images(args: argparse.Namespace) -> tuple[list[ImageObjects] | None, ImportReport]:
     from objnav.semantic.errors import SemanticError
     from objnav.semantic.importers import ImportReport, load_coco, load_voc, load_yolo
 
@@ -80,7 +91,8 @@ def _images(args: argparse.Namespace) -> Any:
             raise SemanticError(f"{args.yolo}: --yolo needs --names FILE (one class per line)")
         images = load_yolo(args.yolo, args.names, report)
     elif getattr(args, "sim", None) is not None:
-        images = _sim_views(range(HELD_OUT_FIRST_SCENE, HELD_OUT_FIRST_SCENE + args.sim), 60, 1)
+        images = _sim_views(range(HELD_OUT_FIRST_SCENE, HELD_OUT_FIRST_SCENE + args.sim),
+                            HELD_OUT_VIEWS, HELD_OUT_SEED)
         report.images = len(images)
         report.objects = sum(len(i.objects) for i in images)
     elif logs:
@@ -123,13 +135,7 @@ def _check_output(args: argparse.Namespace, path: Path | None) -> None:
         check_output(path, overwrite=args.force, inputs=_inputs(args))
 
 
-def default_min_count(images: int) -> int:
-    """The paper keeps classes seen more than 300 times in its large image sets; a fixed 300
-    would empty a 100-photo collection, so small sets scale it down."""
-    return 300 if images >= 3000 else max(2, images // 100)
-
-
-def _corpus(args: argparse.Namespace) -> Any:
+def _corpus(args: argparse.Namespace) -> tuple[Corpus, ImportReport, int]:
     from objnav.semantic.corpus import Corpus
     from objnav.semantic.errors import SemanticError
 
@@ -148,7 +154,7 @@ def _corpus(args: argparse.Namespace) -> Any:
     return filtered, report, min_count
 
 
-def register_corpus(commands: Any) -> None:
+def register_corpus(commands: Commands) -> None:
     parser = commands.add_parser("corpus", help="build sentence corpora from images or logs")
     tools = parser.add_subparsers(dest="corpus_command", metavar="TOOL", parser_class=type(parser))
     tools.required = True
@@ -187,7 +193,7 @@ def run_corpus_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sim_views(seeds: range, views: int, seed: int) -> Any:
+def _sim_views(seeds: range, views: int, seed: int) -> list[ImageObjects]:
     """Random views of generated scenes, with a progress bar."""
     from tqdm import tqdm
 
@@ -238,13 +244,7 @@ def _add_training(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--seed", type=seed, default=defaults.seed, help="the training seed")
 
 
-def auto_epochs(corpus: Any, maximum: int) -> int:
-    """Small corpora need many passes, large ones few: aim at a fixed amount of training."""
-    words = sum(len(s.words) for s in corpus.sentences)
-    return max(MIN_AUTO_EPOCHS, min(maximum, math.ceil(AUTO_EPOCH_WORDS / max(words, 1))))
-
-
-def _params(args: argparse.Namespace, corpus: Any) -> Any:
+def _params(args: argparse.Namespace, corpus: Corpus) -> TrainingParams:
     from objnav.semantic.training import TrainingParams
 
     epochs = args.epochs or auto_epochs(corpus, TrainingParams().epochs)
@@ -255,7 +255,7 @@ def _params(args: argparse.Namespace, corpus: Any) -> Any:
                           measure=args.measure)
 
 
-def register_model(commands: Any) -> None:
+def register_model(commands: Commands) -> None:
     parser = commands.add_parser("model", help="train, update, show, evaluate and compare "
                                                "semantic association models")
     tools = parser.add_subparsers(dest="model_command", metavar="TOOL", parser_class=type(parser))
@@ -339,8 +339,8 @@ def register_model(commands: Any) -> None:
     compare.set_defaults(run=run_model_compare)
 
 
-def _train_model(corpus: Any, params: Any, name: str, place: str | None,
-                 provenance: list[dict[str, Any]]) -> Any:
+def _train_model(corpus: Corpus, params: TrainingParams, name: str, place: str | None,
+                 provenance: list[dict[str, object]]) -> SemanticModel:
     from objnav.semantic.model import SemanticModel
     from objnav.semantic.training import train
 
@@ -365,7 +365,7 @@ def run_model_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def matrix_distance(a: Any, b: Any) -> float:
+def matrix_distance(a: SemanticModel, b: SemanticModel) -> float:
     """Mean absolute difference over the pairs both models know."""
     common = [c for c in a.classes if c in set(b.classes)]
     diffs = [abs(a.relatedness(t, o) - b.relatedness(t, o))
@@ -447,7 +447,7 @@ def run_model_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _heatmap(model: Any, classes: list[str], path: Any) -> None:
+def _heatmap(model: SemanticModel, classes: list[str], path: IO[bytes]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -477,12 +477,15 @@ def _heatmap(model: Any, classes: list[str], path: Any) -> None:
 
 
 def run_model_eval(args: argparse.Namespace) -> int:
+    from objnav.semantic.errors import SemanticError
     from objnav.semantic.paper import load_model
     from objnav.semantic.reliability import plot_reliability, reliability
 
     _check_output(args, args.png)
     model = load_model(args.model)
     images, _ = _images(args)
+    if images is None:  # model eval offers no --corpus: its sources are all images
+        raise SemanticError("model eval reads images, not a corpus")
     report = reliability(model, images, args.targets)
     if args.json:
         fmt.print_json(report.to_json())

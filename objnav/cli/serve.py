@@ -7,12 +7,16 @@ import contextlib
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli.args import positive_float
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
+    from recorders.mcap import LogWriter
 
-def add_live_arguments(parser: Any, *, live_flag: bool) -> None:
+
+def add_live_arguments(parser: argparse.ArgumentParser, *, live_flag: bool) -> None:
     """--port (and, for record, --live) of the commands that serve to Foxglove."""
     from recorders.live import DEFAULT_PORT
 
@@ -24,7 +28,7 @@ def add_live_arguments(parser: Any, *, live_flag: bool) -> None:
                         help="the Foxglove WebSocket port on 127.0.0.1, 0 for any free one")
 
 
-def register(commands: Any) -> None:
+def register(commands: Commands) -> None:
     parser = commands.add_parser(
         "serve", help="play a log to Foxglove over a WebSocket (live view)",
         description="Serves LOG over the Foxglove WebSocket protocol (foxglove-sdk, the "
@@ -57,7 +61,7 @@ def run_serve(args: argparse.Namespace) -> int:
 
 @contextlib.contextmanager
 def log_writer(output: Path, force: bool, live_port: int | None,
-               inputs: Sequence[Path] = ()) -> Iterator[Any]:
+               inputs: Sequence[Path] = ()) -> Iterator[LogWriter]:
     """The recorder's log writer; with ``live_port``, one that also serves to Foxglove (the
     server starts first, so that a port in use leaves no LOG behind)."""
     from recorders.mcap import LogWriter

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from objnav.cli.args import duration
 
+if TYPE_CHECKING:
+    from objnav.cli.args import Commands
 
-def register(suites: Any) -> None:
+
+def register(suites: Commands) -> None:
     slam = suites.add_parser(
         "slam", help="per-frame cost of visual odometry and mapping, and of one plan",
         description="Records a short apartment episode at 320x240 and at 640x480 (depth noise on), "
