@@ -25,7 +25,7 @@ from objnav.messages import Topic, msgdef
 from objnav.messages import convert as c
 from objnav.messages.typestore import typestore
 from objnav.paths import datasets_dir
-from recorders.mcap import DEFAULT_COMPRESSION, Compression, LogWriter, WriterOptions
+from recorders.logwriter import DEFAULT_COMPRESSION, Compression, LogWriter, WriterOptions
 from replay.errors import ReplayError
 from replay.reader import LogReader
 

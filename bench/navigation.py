@@ -222,7 +222,7 @@ def trial_config(trial: Trial) -> EpisodeConfig:
 
 def run_trial(trial: Trial) -> TrialResult:
     """Record and evaluate one episode (in a worker process)."""
-    from recorders.mcap import LogWriter
+    from recorders.logwriter import LogWriter
     from recorders.sim.episode import run_episode
 
     # Checked free (or to be replaced) before the benchmark started.

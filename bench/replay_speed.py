@@ -9,7 +9,7 @@ from pathlib import Path
 
 from objnav.episode import EpisodeConfig
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.batch import verify_many
 from replay.engine import replay_log

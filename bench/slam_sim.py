@@ -28,7 +28,7 @@ from objnav.slam.geometry import matrix_from_pose
 from objnav.world.camera import CameraConfig
 from objnav.world.reachability import free_space
 from objnav.world.scene import load_scene
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.errors import ReplayError
 from replay.reader import LogReader

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any, Self, cast
 
 from objnav.messages import msgdef
 from recorders.errors import RecorderError
-from recorders.mcap.options import WriterOptions
-from recorders.mcap.qos import channel_metadata
-from recorders.mcap.writer import MESSAGE_ENCODING, SCHEMA_ENCODING, LogWriter
+from recorders.logwriter.options import WriterOptions
+from recorders.logwriter.qos import channel_metadata
+from recorders.logwriter.writer import MESSAGE_ENCODING, SCHEMA_ENCODING, LogWriter
 
 if TYPE_CHECKING:
     from foxglove.websocket import ServerListener

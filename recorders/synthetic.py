@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from objnav.messages import Topic
 from objnav.messages import convert as c
-from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
+from recorders.logwriter import Attachment, AttachmentKind, LogWriter, RunMetadata
 
 NS_PER_S = 1_000_000_000
 # Log times of synthetic runs start here unless the run is paced in real time.

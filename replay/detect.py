@@ -31,9 +31,9 @@ from objnav.messages.annotations import annotations_msg
 from objnav.messages.errors import MessageError
 from objnav.messages.typestore import typestore
 from objnav.perception.detector import CameraFrame, Detector
-from recorders.mcap import RUN_METADATA, Attachment, RunMetadata, WriterOptions
-from recorders.mcap.metadata import software_versions
-from recorders.mcap.writer import ForeignSchema, ForeignTypesWriter
+from recorders.logwriter import RUN_METADATA, Attachment, RunMetadata, WriterOptions
+from recorders.logwriter.metadata import software_versions
+from recorders.logwriter.writer import ForeignSchema, ForeignTypesWriter
 from replay.atomic import check_output
 from replay.decode import normalise_type_name
 from replay.errors import ReplayError

@@ -25,7 +25,7 @@ from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Attachment, Channel, Message
 
-from recorders.mcap.metadata import RUN_METADATA, RunMetadata
+from recorders.logwriter.metadata import RUN_METADATA, RunMetadata
 from replay.decode import SUPPORTED_SCHEMA_ENCODINGS, MessageDecoder, SchemaError
 from replay.errors import (
     DamagedLogError,

@@ -16,7 +16,7 @@ from mcap.records import Channel, Schema
 from mcap.writer import Writer
 
 from objnav import __version__ as objnav_version
-from recorders.mcap.options import Compression
+from recorders.logwriter.options import Compression
 from replay.atomic import atomic_output, check_output
 from replay.errors import ReplayError
 from replay.index import LogIndex

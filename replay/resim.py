@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from recorders.errors import RecorderError
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import EPISODE_METADATA, EpisodeResult, run_episode
 from replay.atomic import check_output
 from replay.changes import Changes, sim_config

@@ -42,8 +42,8 @@ def write_replayed(path: Path, reader: LogReader, result: ReplayResult, *,
     attachments and metadata, the configuration and model the brain was built from, and an
     ``objnav.replay`` record of what was changed (naming the source as ``source_name``, e.g.
     the URL it was fetched from, or else by its path)."""
-    from recorders.mcap import Attachment, LogWriter
-    from recorders.mcap.writer import LogExistsError
+    from recorders.logwriter import Attachment, LogWriter
+    from recorders.logwriter.writer import LogExistsError
 
     config_name = REALRUN_ATTACHMENT if result.real_run else "config.json"
     replaced = {config_name: result.config.to_json().encode()}

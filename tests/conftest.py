@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from recorders.mcap import LogWriter, WriterOptions
+from recorders.logwriter import LogWriter, WriterOptions
 from recorders.synthetic import SyntheticConfig, record_synthetic
 
 SMALL = SyntheticConfig(duration_s=2.0, camera_rate_hz=10.0, odom_rate_hz=30.0, width=64,

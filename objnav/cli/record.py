@@ -23,7 +23,7 @@ from objnav.cli.args import (
 
 
 def register(commands: Commands) -> None:
-    from recorders.mcap.options import (
+    from recorders.logwriter.options import (
         DEFAULT_CHUNK_SIZE,
         DEFAULT_COMPRESSION,
         DEFAULT_FLUSH_INTERVAL_S,
@@ -76,7 +76,7 @@ def register(commands: Commands) -> None:
 
 
 def run_synthetic(args: argparse.Namespace) -> int:
-    from recorders.mcap import LogWriter, WriterOptions
+    from recorders.logwriter import LogWriter, WriterOptions
     from recorders.synthetic import SyntheticConfig, record_synthetic
 
     config = SyntheticConfig(duration_s=args.duration, camera_rate_hz=args.camera_rate,

@@ -13,7 +13,7 @@ from objnav.cli.args import positive_float
 
 if TYPE_CHECKING:
     from objnav.cli.args import Commands
-    from recorders.mcap import LogWriter
+    from recorders.logwriter import LogWriter
 
 
 def add_live_arguments(parser: argparse.ArgumentParser, *, live_flag: bool) -> None:
@@ -64,7 +64,7 @@ def log_writer(output: Path, force: bool, live_port: int | None,
                inputs: Sequence[Path] = ()) -> Iterator[LogWriter]:
     """The recorder's log writer; with ``live_port``, one that also serves to Foxglove (the
     server starts first, so that a port in use leaves no LOG behind)."""
-    from recorders.mcap import LogWriter
+    from recorders.logwriter import LogWriter
 
     if live_port is None:
         with LogWriter(output, overwrite=force, inputs=inputs) as writer:

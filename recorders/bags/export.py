@@ -29,7 +29,7 @@ from objnav.messages.typestore import typestore as objnav_typestore
 from recorders.bags.errors import ExportError
 from recorders.bags.output import check_output, partial_path, replace_directory
 from recorders.bags.types import types_from_definition
-from recorders.mcap.qos import offered_qos
+from recorders.logwriter.qos import offered_qos
 
 # rosbag2 metadata version 8 is the newest whose QoS block ROS 2 Humble still parses; Jazzy
 # reads it as well.

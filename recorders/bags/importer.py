@@ -46,8 +46,8 @@ from recorders.bags.sources import OpenBag, SourceConnection, merged_messages, o
 from recorders.bags.summary import SUMMARY_ATTACHMENT, Action, ImportSummary, SkipReason, TopicRow
 from recorders.bags.tf import PoseTrack, TfBuffer
 from recorders.bags.types import Decoder, DefinitionProblem, Retyper, TypeRegistry
-from recorders.mcap import Attachment, RunMetadata, WriterOptions
-from recorders.mcap.writer import LogWriter
+from recorders.logwriter import Attachment, RunMetadata, WriterOptions
+from recorders.logwriter.writer import LogWriter
 
 log = logging.getLogger("recorders.bags")
 

@@ -14,8 +14,8 @@ from rosbags.typesys.store import Typestore
 from objnav import outputs
 from objnav.messages.typestore import typestore as objnav_typestore
 from recorders.bags.errors import BagError
-from recorders.mcap import WriterOptions
-from recorders.mcap.writer import SCHEMA_ENCODING, ForeignSchema, ForeignTypesWriter, WriterError
+from recorders.logwriter import WriterOptions
+from recorders.logwriter.writer import SCHEMA_ENCODING, ForeignSchema, ForeignTypesWriter, WriterError
 
 
 def check_output(path: Path, *, overwrite: bool, inputs: Sequence[Path] = (),

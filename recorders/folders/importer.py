@@ -35,8 +35,8 @@ from recorders.folders.camera import PRESETS, CameraModel, Preset, load_calibrat
 from recorders.folders.errors import FolderError
 from recorders.folders.images import MM_PER_METRE, read_colour, read_depth_mm
 from recorders.folders.source import AccelLine, FolderRun, ImageFile, Listing, PoseLine
-from recorders.mcap import Attachment, RunMetadata, WriterOptions
-from recorders.mcap.writer import LogWriter
+from recorders.logwriter import Attachment, RunMetadata, WriterOptions
+from recorders.logwriter.writer import LogWriter
 
 log = logging.getLogger("recorders.folders")
 

@@ -32,7 +32,7 @@ from objnav.world.reachability import free_space
 from objnav.world.robot import PlanarPose
 from objnav.world.scene import Scene, load_scene, resolve_scene
 from objnav.world.starts import sample_start, target_footprints
-from recorders.mcap import Attachment, AttachmentKind, LogWriter, RunMetadata
+from recorders.logwriter import Attachment, AttachmentKind, LogWriter, RunMetadata
 from recorders.sim.paths import shortest_path_length, spl
 from recorders.sim.robot import Robot
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from objnav.episode import EpisodeConfig, Localisation
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import EpisodeResult, run_episode
 
 TARGET_RTF = 10.0

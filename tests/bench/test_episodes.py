@@ -10,7 +10,7 @@ from bench.episodes import evaluate_episode
 from objnav.cli.main import main
 from objnav.episode import EpisodeConfig
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.errors import ReplayError
 from tests.recorders.sim.scenes import ONE_ROOM, write

@@ -12,7 +12,7 @@ from objnav.cli.main import main
 from objnav.episode import EpisodeConfig, Localisation
 from objnav.mapping import OccupancyOctree
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 
 

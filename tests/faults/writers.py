@@ -1,4 +1,4 @@
-"""Small pristine logs from three writers: objnav's (recorders.mcap, in each compression), the
+"""Small pristine logs from three writers: objnav's (recorders.logwriter, in each compression), the
 mcap package's own Writer, and rosbags' rosbag2 writer with mcap storage. Each has several
 chunks."""
 
@@ -14,7 +14,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as BagWriter
 from rosbags.typesys import Stores, get_typestore
 
-from recorders.mcap import Compression, WriterOptions
+from recorders.logwriter import Compression, WriterOptions
 from recorders.synthetic import SyntheticConfig
 from tests.conftest import write_synthetic
 

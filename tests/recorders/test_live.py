@@ -11,7 +11,7 @@ import pytest
 
 from objnav.cli.main import main
 from recorders.live import LiveLogWriter, LiveServer
-from recorders.mcap import LogWriter, WriterOptions
+from recorders.logwriter import LogWriter, WriterOptions
 from replay.reader import LogReader
 from tests.recorders.foxglove_client import (
     FoxgloveClient,

@@ -8,7 +8,7 @@ import pytest
 
 from objnav.episode import EpisodeConfig
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 
 SHORT_RUN = EpisodeConfig(seed=2, max_time_s=8.0, camera=CameraConfig(width=128, height=96))

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from recorders.mcap import Attachment, LogWriter
+from recorders.logwriter import Attachment, LogWriter
 from replay.reader import LogMessage, LogReader
 
 # The new bytes of a message, or None to leave it out.

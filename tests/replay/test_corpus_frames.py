@@ -11,7 +11,7 @@ from objnav.episode import EpisodeConfig
 from objnav.messages import Topic, convert
 from objnav.semantic.model import SemanticModel
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.corpus_frames import saved_images
 from replay.errors import ReplayError

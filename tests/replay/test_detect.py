@@ -19,7 +19,7 @@ from objnav.perception import TorchScriptConfig, TorchScriptDetector
 from objnav.perception.letterbox import fit_image
 from objnav.perception.regions import box_pixels
 from objnav.world.camera import CameraConfig
-from recorders.mcap import RUN_METADATA, LogWriter, RunMetadata
+from recorders.logwriter import RUN_METADATA, LogWriter, RunMetadata
 from recorders.sim.episode import run_episode
 from replay.detect import run_detector
 from replay.engine import replay_log

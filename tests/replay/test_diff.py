@@ -12,7 +12,7 @@ import pytest
 from objnav.cli.main import main
 from objnav.messages import Topic
 from objnav.messages import convert as c
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from replay.diff import compare_maps
 from replay.reader import LogReader
 

@@ -75,7 +75,7 @@ def test_other_encoding_and_undecodable_messages(tmp_path: Path) -> None:
     problems = failed(path)
     assert "encoded as 'json'" in problems["profile and encodings"][0]
 
-    from recorders.mcap import LogWriter
+    from recorders.logwriter import LogWriter
 
     garbage = tmp_path / "garbage.mcap"
     with LogWriter(garbage) as writer:

@@ -10,7 +10,7 @@ from objnav.cli.main import main
 from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.world.camera import CameraConfig
-from recorders.mcap import Attachment, LogWriter
+from recorders.logwriter import Attachment, LogWriter
 from recorders.sim.episode import run_episode
 from replay.changes import Changes
 from replay.engine import replay_log

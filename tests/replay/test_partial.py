@@ -11,7 +11,7 @@ import pytest
 
 from objnav.cli.main import main
 from objnav.messages import Topic
-from recorders.mcap import Attachment, LogWriter, WriterOptions
+from recorders.logwriter import Attachment, LogWriter, WriterOptions
 from replay.changes import Changes
 from replay.engine import Snapshots, replay_log
 from replay.modes import Nodes

@@ -17,7 +17,7 @@ from objnav.evaluation import Trajectory, read_tum
 from objnav.messages import convert as c
 from objnav.messages.typestore import message_class
 from objnav.paths import datasets_dir
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from replay.errors import ReplayError
 from replay.poses import parse_topic_spec, read_poses
 

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from objnav.messages import convert as c
-from recorders.mcap import Compression, LogWriter, WriterOptions
+from recorders.logwriter import Compression, LogWriter, WriterOptions
 from replay import LogNotFoundError, LogReader, NotAnMcapError, UnsupportedLogError
 from replay.errors import DecodeError
 from tests.conftest import write_synthetic

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from recorders.mcap import Compression, WriterOptions
+from recorders.logwriter import Compression, WriterOptions
 from replay.doctor import diagnose
 from replay.errors import ReplayError
 from replay.reader import LogReader

@@ -16,7 +16,7 @@ from objnav.cli.args import topic_name
 from objnav.cli.helpformat import default_text
 from objnav.cli.main import build_parser, main
 from objnav.messages import convert
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import EPOCH_NS
 from tests.conftest import write_synthetic
 from tests.recorders.sim.scenes import ONE_ROOM, write

@@ -14,7 +14,7 @@ import pytest
 
 from objnav.cli.main import main
 from objnav.paths import datasets_dir
-from recorders.mcap import Attachment, LogWriter
+from recorders.logwriter import Attachment, LogWriter
 from replay.reader import LogReader
 
 

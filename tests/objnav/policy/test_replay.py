@@ -10,7 +10,7 @@ from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.policy import Strategy
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.engine import replay_log
 from replay.reader import LogReader

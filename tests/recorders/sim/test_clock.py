@@ -9,7 +9,7 @@ from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
 from objnav.messages.convert import time_from_msg
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import EPOCH_NS, run_episode
 from replay.engine import replay_log
 from replay.reader import LogReader

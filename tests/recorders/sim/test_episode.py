@@ -11,7 +11,7 @@ from objnav.episode import EpisodeConfig, Localisation
 from objnav.messages import Topic
 from objnav.world.camera import CameraConfig
 from objnav.world.errors import EpisodeError
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import FailureCause, Outcome, run_episode
 from replay.reader import LogReader
 from tests.recorders.sim.scenes import ONE_ROOM, write
@@ -47,7 +47,7 @@ def test_the_same_episode_gives_the_same_bytes_on_a_busy_machine(
         now[0] += 2.0
         return now[0]
 
-    monkeypatch.setattr("recorders.mcap.writer.time.monotonic", slow)
+    monkeypatch.setattr("recorders.logwriter.writer.time.monotonic", slow)
     record(busy, config)
     # With a wall-clock flush every message would close a chunk here.
     assert calm.read_bytes() == busy.read_bytes()

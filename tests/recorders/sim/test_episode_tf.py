@@ -20,7 +20,7 @@ from objnav.policy import Strategy
 from objnav.slam.geometry import matrix_from_pose
 from objnav.tf import Transform, tf_message_from_msg
 from objnav.world.camera import CameraConfig
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from recorders.sim.episode import run_episode
 from replay.jsonify import to_jsonable
 from replay.reader import LogReader

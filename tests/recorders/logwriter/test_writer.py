@@ -12,7 +12,7 @@ from rosbags.highlevel import AnyReader
 
 from objnav.messages import convert as c
 from recorders.errors import RecorderError
-from recorders.mcap import (
+from recorders.logwriter import (
     Attachment,
     Compression,
     LogExistsError,
@@ -201,7 +201,7 @@ def _slow_clock(monkeypatch: pytest.MonkeyPatch) -> None:
         now[0] += 2.0
         return now[0]
 
-    monkeypatch.setattr("recorders.mcap.writer.time.monotonic", monotonic)
+    monkeypatch.setattr("recorders.logwriter.writer.time.monotonic", monotonic)
 
 
 def _chunks(path: Path) -> int:

@@ -26,9 +26,9 @@ from objnav.messages.errors import MessageError
 from objnav.messages.typestore import typestore
 from objnav.outputs import PathLike
 from recorders.errors import RecorderError
-from recorders.mcap.metadata import RUN_METADATA, Attachment, RunMetadata
-from recorders.mcap.options import WriterOptions
-from recorders.mcap.qos import channel_metadata
+from recorders.logwriter.metadata import RUN_METADATA, Attachment, RunMetadata
+from recorders.logwriter.options import WriterOptions
+from recorders.logwriter.qos import channel_metadata
 
 PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"

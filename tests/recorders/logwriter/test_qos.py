@@ -8,7 +8,7 @@ from mcap.reader import make_reader
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosbags.rosbag2.metadata import parse_qos
 
-from recorders.mcap.qos import QOS_METADATA_KEY, offered_qos
+from recorders.logwriter.qos import QOS_METADATA_KEY, offered_qos
 
 
 def test_every_channel_offers_its_qos(synthetic_log: Path) -> None:
