@@ -39,11 +39,12 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.brain import Brain, BrainConfig
+from objnav.detector_kinds import DetectorKind
 from objnav.errors import ObjnavError
 from objnav.mapping import MappingConfig
 from objnav.messages import Topic
 from objnav.messages import convert as c
-from objnav.perception.detector import CameraFrame, DetectorKind
+from objnav.perception.detector import CameraFrame
 from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
 from objnav.semantic.model import SemanticModel
 from objnav.slam import SlamConfig

@@ -30,9 +30,7 @@ unit_interval = finite_float(0.0, 1.0)
 
 
 def register(commands: Commands) -> None:
-    from objnav.perception import LEARNED_DETECTORS, DetectorKind
-    from objnav.perception.letterbox import Fit
-    from objnav.perception.yolo import YoloLayout
+    from objnav.detector_kinds import LEARNED_DETECTORS, DetectorKind, Fit, YoloLayout
 
     parser = commands.add_parser(
         "detect", help="re-run detection over a log's colour images with a learned detector",

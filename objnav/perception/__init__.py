@@ -6,7 +6,8 @@ ones (TorchScript YOLO-style networks, Mask R-CNN) import torch only when built.
 
 from collections.abc import Callable
 
-from objnav.perception.detector import CameraFrame, Detector, DetectorKind
+from objnav.detector_kinds import LEARNED_DETECTORS, DetectorKind
+from objnav.perception.detector import CameraFrame, Detector
 from objnav.perception.errors import PerceptionError
 from objnav.perception.learned import LearnedDetector, LearnedOptions
 from objnav.perception.maskrcnn import MaskRCNNConfig, MaskRCNNDetector
@@ -24,7 +25,6 @@ DETECTORS: dict[DetectorKind, type[Detector]] = {
     DetectorKind.TORCHSCRIPT: TorchScriptDetector,
     DetectorKind.MASKRCNN: MaskRCNNDetector,
 }
-LEARNED_DETECTORS: tuple[DetectorKind, ...] = tuple(kind for kind in DETECTORS if kind in LEARNED)
 
 
 def build_detector(kind: DetectorKind, options: LearnedOptions) -> LearnedDetector:

@@ -3,19 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from objnav.detector_kinds import DetectorKind
 from objnav.messages.convert import Detection, Intrinsics
-
-
-class DetectorKind(StrEnum):
-    ORACLE = "oracle"
-    TORCHSCRIPT = "torchscript"  # a YOLO-style network exported with torch.jit
-    MASKRCNN = "maskrcnn"  # torchvision's Mask R-CNN (TorchScript export or state dict)
 
 
 @dataclass(frozen=True)

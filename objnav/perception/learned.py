@@ -6,9 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from objnav.detector_kinds import Fit, YoloLayout
 from objnav.perception.detector import Detector
-from objnav.perception.letterbox import Fit
-from objnav.perception.yolo import YoloLayout
 
 
 @dataclass(frozen=True)

@@ -8,17 +8,13 @@ axis-aligned scale plus offset, so boxes map back exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 import numpy.typing as npt
 
+from objnav.detector_kinds import Fit
+
 PAD_VALUE = 114  # the grey YOLO trains its letterboxed images with
-
-
-class Fit(StrEnum):
-    LETTERBOX = "letterbox"
-    STRETCH = "stretch"
 
 
 @dataclass(frozen=True)

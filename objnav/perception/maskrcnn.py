@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 
 from objnav.coco import COCO_CLASSES
+from objnav.detector_kinds import DetectorKind
 from objnav.hashing import file_sha256
 from objnav.messages.convert import Detection
-from objnav.perception.detector import CameraFrame, DetectorKind
+from objnav.perception.detector import CameraFrame
 from objnav.perception.errors import PerceptionError
 from objnav.perception.learned import LearnedOptions, torch_version
 from objnav.perception.regions import region_detection

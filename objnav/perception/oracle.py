@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from objnav.detector_kinds import DetectorKind
 from objnav.messages.convert import Detection
-from objnav.perception.detector import CameraFrame, DetectorKind
+from objnav.perception.detector import CameraFrame
 from objnav.perception.errors import PerceptionError
 
 

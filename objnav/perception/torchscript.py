@@ -18,12 +18,13 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.coco import COCO_CLASSES
+from objnav.detector_kinds import DetectorKind, Fit, YoloLayout
 from objnav.hashing import file_sha256
 from objnav.messages.convert import Detection
-from objnav.perception.detector import CameraFrame, DetectorKind
+from objnav.perception.detector import CameraFrame
 from objnav.perception.errors import PerceptionError
 from objnav.perception.learned import LearnedOptions, torch_version
-from objnav.perception.letterbox import Fit, fit_image
+from objnav.perception.letterbox import fit_image
 from objnav.perception.regions import region_detection
 from objnav.perception.weights import (
     METADATA_FILE,
@@ -31,7 +32,7 @@ from objnav.perception.weights import (
     load_torchscript,
     use_one_thread,
 )
-from objnav.perception.yolo import YoloLayout, decode, suppress
+from objnav.perception.yolo import decode, suppress
 from objnav.semantic.names import normalise
 
 DEFAULT_INPUT_SIZE = 640

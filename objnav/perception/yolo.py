@@ -9,19 +9,13 @@ coefficients) are ignored. Box coordinates are network-input pixels.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 import numpy.typing as npt
 
+from objnav.detector_kinds import YoloLayout
 from objnav.perception.errors import PerceptionError
 from objnav.perception.nms import batched_nms
-
-
-class YoloLayout(StrEnum):
-    AUTO = "auto"
-    YOLOV5 = "yolov5"  # N x (4 box + objectness + C), one row per candidate
-    YOLOV8 = "yolov8"  # (4 box + C) x N, one column per candidate
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from objnav.messages.convert import Intrinsics
+if TYPE_CHECKING:
+    from objnav.messages.convert import Intrinsics
 
 MIN_WIDTH, MIN_HEIGHT = 16, 12
 MAX_WIDTH, MAX_HEIGHT = 640, 480
@@ -33,6 +35,10 @@ class CameraConfig:
 
     @property
     def intrinsics(self) -> Intrinsics:
+        # numpy and the message types only where a camera is used, not where one is described
+        # (objnav --help lists the camera's limits).
+        from objnav.messages.convert import Intrinsics
+
         return Intrinsics.from_horizontal_fov(self.width, self.height, self.hfov_rad)
 
     @property

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from objnav.perception.letterbox import PAD_VALUE, Fit, fit_image, place
+from objnav.detector_kinds import Fit
+from objnav.perception.letterbox import PAD_VALUE, fit_image, place
 from objnav.perception.nms import batched_nms, box_iou, nms
 
 A = [0.0, 0.0, 10.0, 10.0]

@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from objnav.coco import COCO_CLASSES
+from objnav.detector_kinds import YoloLayout
 from objnav.hashing import file_sha256
 from objnav.messages.convert import Intrinsics
 from objnav.perception import (
@@ -24,7 +25,7 @@ from objnav.perception import (
     build_detector,
 )
 from objnav.perception.errors import PerceptionError
-from objnav.perception.yolo import YoloLayout, decode
+from objnav.perception.yolo import decode
 from tests.objnav.perception import models
 
 K = Intrinsics(64, 48, 50.0, 50.0, 31.5, 23.5)
