@@ -39,11 +39,12 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.brain import Brain, BrainConfig
+from objnav.detector_kinds import DetectorKind
 from objnav.errors import ObjnavError
 from objnav.mapping import MappingConfig
 from objnav.messages import Topic
 from objnav.messages import convert as c
-from objnav.perception.detector import CameraFrame, DetectorKind
+from objnav.perception.detector import CameraFrame
 from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
 from objnav.policy.base import LATEST_SEARCH, SearchRevision
 from objnav.semantic.model import SemanticModel
@@ -385,7 +386,7 @@ def choose_mount(reader: LogReader, height_m: float | None, pitch_rad: float | N
 def node_configs(config: RealRunConfig) -> tuple[SlamConfig, MappingConfig | None]:
     """The SLAM and mapping settings of a real run: its profile's, the mount, then its
     ``node_settings``."""
-    from replay.engine import apply_setting
+    from replay.settings import apply_setting
 
     if config.slam_profile is SlamProfile.SIM:
         slam = SlamConfig(ground_plane=config.ground_plane, camera_height_m=config.camera_height_m,
@@ -429,9 +430,9 @@ def real_brain(config: RealRunConfig, model: SemanticModel | None, detector: Any
 def build_detector(config: RealRunConfig, reader: LogReader) -> tuple[Any, RealRunConfig]:
     """The detector of ``config`` (learned ones from their weights, checked against the hash a
     replayed log recorded), and ``config`` with the weights' hash."""
+    from objnav.hashing import file_sha256
     from objnav.perception import LearnedOptions
     from objnav.perception import build_detector as build_learned
-    from objnav.perception.weights import file_sha256
 
     tolerance_ns = round(config.pairing_s * 1e9)
     if config.detections is DetectionSource.LOGGED:

@@ -6,10 +6,10 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
 
 from objnav.cli import format as fmt
 from objnav.cli.args import (
+    Commands,
     add_json_argument,
     duration,
     field_of_view,
@@ -22,8 +22,8 @@ from objnav.cli.args import (
 )
 
 
-def register(commands: Any) -> None:
-    from recorders.mcap.options import (
+def register(commands: Commands) -> None:
+    from recorders.logwriter.options import (
         DEFAULT_CHUNK_SIZE,
         DEFAULT_COMPRESSION,
         DEFAULT_FLUSH_INTERVAL_S,
@@ -76,7 +76,7 @@ def register(commands: Any) -> None:
 
 
 def run_synthetic(args: argparse.Namespace) -> int:
-    from recorders.mcap import LogWriter, WriterOptions
+    from recorders.logwriter import LogWriter, WriterOptions
     from recorders.synthetic import SyntheticConfig, record_synthetic
 
     config = SyntheticConfig(duration_s=args.duration, camera_rate_hz=args.camera_rate,

@@ -20,7 +20,7 @@ from objnav.messages import convert as c
 from objnav.messages.annotations import annotations_from_msg
 from objnav.outputs import OutputExistsError, OutputIsInputError
 from objnav.paths import datasets_dir
-from recorders.mcap import LogWriter
+from recorders.logwriter import LogWriter
 from replay.errors import NotAnMcapError
 from replay.layout import LayoutError
 from replay.poses import read_poses

@@ -74,7 +74,7 @@ def test_pruned_cubes_paint_their_blocks_as_one_by_one() -> None:
 def test_episodes_redraw_exactly_and_old_configurations_as_before() -> None:
     import json
 
-    from recorders.sim.episode import EpisodeConfig, episode_brain
+    from objnav.episode import EpisodeConfig, episode_brain
 
     assert EpisodeConfig().exact_map_redraw and not MappingConfig().exact_redraw
     values = json.loads(EpisodeConfig().to_json())

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from objnav.episode import EpisodeConfig
 from objnav.mapping.grid import OCCUPIED
 from objnav.messages import Topic
 from objnav.messages import convert as c
@@ -17,9 +18,9 @@ from objnav.policy.approach import APPROACH_FAR_M, APPROACH_NEAR_M, approach_spo
 from objnav.policy.base import PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory
 from objnav.policy.navigation import CLEARANCE_M, CREEP_STALL_NS, Navigator, TargetRule
-from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import EpisodeConfig, Outcome, run_episode
+from objnav.world.camera import CameraConfig
+from recorders.logwriter import LogWriter
+from recorders.sim.episode import Outcome, run_episode
 from replay.reader import LogReader
 from tests.objnav.policy.observations import map_grid, observe, room
 from tests.recorders.sim.scenes import KITCHENETTE, write

@@ -7,18 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from objnav.episode import EpisodeConfig, Localisation, episode_brain
 from objnav.messages import Topic
-from recorders.mcap import LogWriter
-from recorders.sim.camera import CameraConfig
-from recorders.sim.episode import (
-    EpisodeConfig,
-    FailureCause,
-    Localisation,
-    Outcome,
-    episode_brain,
-    run_episode,
-)
-from recorders.sim.errors import SimError
+from objnav.world.camera import CameraConfig
+from objnav.world.errors import EpisodeError
+from recorders.logwriter import LogWriter
+from recorders.sim.episode import FailureCause, Outcome, run_episode
 from replay.reader import LogReader
 from tests.recorders.sim.scenes import ONE_ROOM, write
 
@@ -53,7 +47,7 @@ def test_the_same_episode_gives_the_same_bytes_on_a_busy_machine(
         now[0] += 2.0
         return now[0]
 
-    monkeypatch.setattr("recorders.mcap.writer.time.monotonic", slow)
+    monkeypatch.setattr("recorders.logwriter.writer.time.monotonic", slow)
     record(busy, config)
     # With a wall-clock flush every message would close a chunk here.
     assert calm.read_bytes() == busy.read_bytes()
@@ -101,11 +95,11 @@ def test_timeout_names_its_cause() -> None:
 
 
 def test_bad_configuration_is_a_sim_error(tmp_path: Path) -> None:
-    with pytest.raises(SimError, match="no 'giraffe' in the scene"):
+    with pytest.raises(EpisodeError, match="no 'giraffe' in the scene"):
         run_episode(EpisodeConfig(target="giraffe", max_time_s=1.0, camera=SMALL_CAMERA))
-    with pytest.raises(SimError, match="multiple of the camera rate"):
+    with pytest.raises(EpisodeError, match="multiple of the camera rate"):
         EpisodeConfig(control_rate_hz=10.0, camera_rate_hz=3.0)
-    with pytest.raises(SimError, match="mapping needs localisation slam"):
+    with pytest.raises(EpisodeError, match="mapping needs localisation slam"):
         EpisodeConfig(localisation=Localisation.ODOMETRY, mapping=True)
 
 
