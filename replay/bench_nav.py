@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from objnav.messages import Topic
 from objnav.policy import Strategy
 from replay.batch import BatchEngine
 from replay.errors import ReplayError
@@ -50,7 +51,9 @@ TRAJECTORY_STRIDE = 5
 
 ROW_COLUMNS = ("scene", "strategy", "target", "trial", "seed", "success", "time_s", "distance_m",
                "shortest_m", "spl", "soft_spl", "distance_to_goal_m", "cause", "target_seen",
-               "decisions", "saved_frames", "log")
+               "decisions", "saved_frames", "slam_ate_m", "odom_ate_m", "settings", "log")
+# Settings the benchmark gives each episode itself (its flags name them).
+TRIAL_KEYS = ("scene", "target", "strategy", "seed", "max_time_s")
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,8 @@ class Trial:
     max_time_s: float
     scene: str = DEFAULT_SCENE
     scene_label: str = DEFAULT_SCENE
+    # --set KEY=VALUE settings applied to the episode's configuration, in order.
+    settings: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,10 @@ class TrialResult:
     trajectory: tuple[tuple[float, float], ...] = ()
     # From the first detection of the target to success; inf when either never came.
     sighting_to_success_s: float = math.inf
+    # ATE RMSE (m, SE(3)-aligned) of /slam/pose and of /odom against the ground truth; inf
+    # where the log has no such poses.
+    slam_ate_m: float = math.inf
+    odom_ate_m: float = math.inf
 
     def row(self) -> dict[str, object]:
         def num(v: float) -> float | None:
@@ -99,7 +108,9 @@ class TrialResult:
                 "shortest_m": num(self.shortest_m), "spl": num(self.spl),
                 "soft_spl": num(self.soft_spl), "distance_to_goal_m": num(self.distance_to_goal_m),
                 "cause": self.cause or None, "target_seen": self.target_seen, "decisions": self.decisions,
-                "saved_frames": self.saved_frames, "log": t.log}
+                "saved_frames": self.saved_frames, "slam_ate_m": num(self.slam_ate_m),
+                "odom_ate_m": num(self.odom_ate_m), "settings": describe_settings(t.settings),
+                "log": t.log}
 
 
 @dataclass(frozen=True)
@@ -117,8 +128,14 @@ class NavBenchConfig:
     # Replace logs and pictures already in out_dir (without it they are refused up front).
     overwrite: bool = False
     engine: BatchEngine = BatchEngine.PROCESS
+    # --set KEY=VALUE settings applied to every episode's configuration, in order.
+    settings: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
+        for key, value in self.settings:
+            if key.partition(".")[0] in TRIAL_KEYS:
+                raise ReplayError(f"--set {key}={value}: the benchmark sets {key} per episode "
+                                  "(--strategies, --targets, --scenes, --trials, --max-time)")
         unknown = [s for s in self.strategies if s not in STRATEGIES]
         if unknown:
             raise ReplayError(f"unknown strategy {unknown[0]!r} (known: {', '.join(STRATEGIES)})")
@@ -213,12 +230,21 @@ def _targets_in(scene: BenchScene) -> set[str]:
         raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
+def describe_settings(settings: Sequence[tuple[str, str]]) -> str:
+    """The settings as --set gives them, ``k=v k=v``; empty when there are none."""
+    return " ".join(f"{key}={value}" for key, value in settings)
+
+
 def episode_config(trial: Trial) -> EpisodeConfig:
     from recorders.sim.episode import EpisodeConfig
+    from replay.engine import apply_setting
 
-    return EpisodeConfig(scene=trial.scene, target=trial.target,
-                         strategy=Strategy(trial.strategy), seed=trial.seed,
-                         max_time_s=trial.max_time_s)
+    config = EpisodeConfig(scene=trial.scene, target=trial.target,
+                           strategy=Strategy(trial.strategy), seed=trial.seed,
+                           max_time_s=trial.max_time_s)
+    for key, value in trial.settings:
+        config = apply_setting(config, key, value)
+    return config
 
 
 def run_trial(trial: Trial) -> TrialResult:
@@ -240,7 +266,25 @@ def _evaluated(trial: Trial, track: Sequence[tuple[float, float]]) -> TrialResul
     path = tuple((round(x, 3), round(y, 3)) for x, y in track[::TRAJECTORY_STRIDE])
     return TrialResult(trial, m.success, m.time_s, m.path_length_m, m.spl, m.soft_spl,
                        m.shortest_path_m, m.distance_to_goal_m, m.cause, m.target_seen,
-                       m.decisions, m.saved_frames, path, m.sighting_to_success_s)
+                       m.decisions, m.saved_frames, path, m.sighting_to_success_s,
+                       trajectory_error(Path(trial.log), Topic.SLAM_POSE),
+                       trajectory_error(Path(trial.log), Topic.ODOM))
+
+
+def trajectory_error(log: Path, topic: str) -> float:
+    """ATE RMSE (m) of ``topic``'s poses against /ground_truth/pose, SE(3)-aligned (the
+    ground truth is in the scene's frame, the estimates in map or odom); inf without them."""
+    from objnav.evaluation import AlignmentMethod, EvaluationError
+    from objnav.evaluation.associate import associate
+    from objnav.evaluation.metrics import absolute_trajectory_error
+    from replay.poses import read_poses
+
+    try:
+        gt, est = read_poses(log, Topic.GROUND_TRUTH_POSE), read_poses(log, topic)
+        matches = associate(gt, est)
+        return absolute_trajectory_error(gt, est, matches, AlignmentMethod.SE3).translation_m.rmse
+    except (ReplayError, EvaluationError):
+        return math.inf
 
 
 def recorded(trial: Trial) -> TrialResult | None:
@@ -273,7 +317,7 @@ def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, st
         skipped += [(scene.label, t) for t in config.targets if t not in present]
         prefix = "" if len(config.scenes) == 1 else f"{scene.label}-"
         jobs += [Trial(s, t, seed, str(config.out_dir / f"{prefix}{s}-{t.replace(' ', '_')}-{seed}.mcap"),
-                       config.max_time_s, ready.scene, scene.label)
+                       config.max_time_s, ready.scene, scene.label, config.settings)
                  for s in config.strategies for t in config.targets if t in present
                  for seed in range(config.trials)]
     if not jobs:
@@ -400,9 +444,10 @@ def _groups(results: Sequence[TrialResult]) -> dict[tuple[str, str, str], list[T
 def table(results: Sequence[TrialResult], max_time_s: float) -> str:
     """Table 2 in markdown: one row per scene, strategy and target, the paper's numbers beside."""
     scenes = sorted({r.trial.scene_label for r in results})
-    lines = []
+    lines = [f"settings: {text}" for text in _settings_of(results)]
     if len(scenes) > 1:
         lines.append(f"scenes: {', '.join(scenes)}")
+    if lines:
         lines.append("")
     lines += ["| strategy | target | trials | mean time (s) | mean distance (m) | success | SPL "
               "| SoftSPL | failures | paper: time / distance / success |",
@@ -435,18 +480,35 @@ def _median_sighting(rows: Sequence[TrialResult]) -> str:
     return f"{statistics.median(times):.1f}" if times else "—"
 
 
+def _settings_of(results: Sequence[TrialResult]) -> list[str]:
+    """The distinct --set settings of the episodes, as --set gives them ("none" for none)."""
+    texts = sorted({describe_settings(r.trial.settings) for r in results})
+    return [] if texts == [""] else [text or "none" for text in texts]
+
+
+def _errors(rows: Sequence[TrialResult], error: Callable[[TrialResult], float]) -> str:
+    """Mean and largest of the episodes' trajectory errors (m); — when no episode has one."""
+    values = [error(r) for r in rows if math.isfinite(error(r))]
+    return f"{_mean(values):.3f} / {max(values):.3f}" if values else "—"
+
+
 def summary(results: Sequence[TrialResult]) -> str:
-    """Per strategy over every target and scene: success, SPL, SoftSPL, mean path, and the
-    median time from first sighting of the target to success."""
-    lines = ["| strategy | episodes | success | SPL | SoftSPL | mean distance (m) "
-             "| median sighting to success (s) |",
-             "|---|---|---|---|---|---|---|"]
+    """Per strategy over every target and scene: success, SPL, SoftSPL, mean path, the median
+    time from first sighting of the target to success, and the trajectory errors (ATE RMSE,
+    mean and largest over the episodes) of the SLAM pose and of the wheel odometry."""
+    lines = [f"settings: {text}" for text in _settings_of(results)]
+    lines += ["| strategy | episodes | success | SPL | SoftSPL | mean distance (m) "
+              "| median sighting to success (s) | SLAM ATE (m) mean / max "
+              "| odometry ATE (m) mean / max |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for strategy in STRATEGIES:
         rows = [r for r in results if r.trial.strategy == strategy]
         if rows:
             lines.append(f"| {strategy} | {len(rows)} | {sum(r.success for r in rows) / len(rows):.2f} | "
                          f"{_mean([r.spl for r in rows]):.3f} | {_mean([r.soft_spl for r in rows]):.3f} | "
-                         f"{_mean([r.path_m for r in rows]):.2f} | {_median_sighting(rows)} |")
+                         f"{_mean([r.path_m for r in rows]):.2f} | {_median_sighting(rows)} | "
+                         f"{_errors(rows, lambda r: r.slam_ate_m)} | "
+                         f"{_errors(rows, lambda r: r.odom_ate_m)} |")
     return "\n".join(lines)
 
 
@@ -507,6 +569,7 @@ def write_parquet(results: Sequence[TrialResult], path: Path, *, overwrite: bool
               "distance_m": pl.Float64, "shortest_m": pl.Float64, "spl": pl.Float64,
               "soft_spl": pl.Float64, "distance_to_goal_m": pl.Float64, "cause": pl.String,
               "target_seen": pl.Boolean, "decisions": pl.Int64, "saved_frames": pl.Int64,
+              "slam_ate_m": pl.Float64, "odom_ate_m": pl.Float64, "settings": pl.String,
               "log": pl.String}
     frame = pl.DataFrame([r.row() for r in results], schema=schema)
     with atomic_output(path, overwrite=overwrite) as stream:

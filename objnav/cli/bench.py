@@ -9,6 +9,7 @@ from typing import Any
 
 from objnav.cli import bench_slam
 from objnav.cli import format as fmt
+from objnav.cli.sim import add_setting_arguments, settings_of
 from objnav.cli.args import (
     add_json_argument,
     bounded_int,
@@ -110,6 +111,9 @@ def register(commands: Any) -> None:
                      help="seeded random starts per strategy, target and scene")
     nav.add_argument("--max-time", type=duration, default=300.0, metavar="S",
                      help="episode limit in sim seconds (a timeout counts this time)")
+    add_setting_arguments(nav, {"scene": "--scenes", "target": "--targets",
+                                "strategy": "--strategies", "seed": "--trials",
+                                "max_time_s": "--max-time"})
     nav.add_argument("--workers", type=workers, default=os.cpu_count() or 1, metavar="N",
                      help="processes for the episodes, never more than there are episodes "
                           "(default: the number of CPUs)")
@@ -193,7 +197,7 @@ def run_nav(args: argparse.Namespace) -> int:
         targets=parse_list(args.targets, "--targets"), trials=args.trials,
         out_dir=args.out_dir, workers=args.workers, max_time_s=args.max_time,
         scenes=parse_scenes(args.scenes, args.seed), resume=args.resume, overwrite=args.force,
-        engine=args.engine)
+        engine=args.engine, settings=settings_of(args))
     # Before hours of episodes, not after (the logs and pictures in --out-dir are checked once
     # --resume has found the episodes it reuses).
     check_outputs([args.csv, args.parquet], overwrite=args.force)
@@ -211,7 +215,7 @@ def run_nav(args: argparse.Namespace) -> int:
         fmt.print_json({
             "rows": [r.row() for r in outcome.results],
             "skipped": [{"scene": scene, "target": target} for scene, target in skipped],
-            "resumed": outcome.resumed,
+            "resumed": outcome.resumed, "settings": [f"{k}={v}" for k, v in config.settings],
             "verdicts": verdicts(outcome.results, args.max_time),
             "csv": args.csv, "parquet": args.parquet, "figures": outcome.figures,
             "out_dir": args.out_dir})

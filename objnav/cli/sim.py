@@ -69,12 +69,80 @@ def add_record_sim(sources: Any) -> None:
     sim.add_argument("--depth-noise", action="store_true", help="Kinect-like depth noise")
     sim.add_argument("--detector-noise", action="store_true",
                      help="oracle misses 10 %%, jitters boxes by 2 px, takes laptops for TVs 10 %%")
+    add_setting_arguments(sim)
     sim.add_argument("--png", type=Path, default=None, metavar="FILE",
                      help="also write the trajectory over the floor plan (default: LOG.png)")
     sim.add_argument("--force", action="store_true", help="overwrite LOG if it exists")
     add_live_arguments(sim, live_flag=True)
     add_json_argument(sim, "the episode's outcome")
     sim.set_defaults(run=run_record_sim)
+
+
+def setting(value: str) -> tuple[str, str]:
+    """--set KEY=VALUE: a field of the episode configuration (group.field inside camera, robot
+    and oracle), its value typed like the field's and checked on the default configuration
+    when the command line is parsed."""
+    from recorders.sim.episode import EpisodeConfig
+    from replay.engine import apply_setting
+    from replay.errors import ReplayError
+
+    key, equals, text = value.partition("=")
+    key, text = key.strip(), text.strip()
+    if not equals or not key:
+        raise argparse.ArgumentTypeError(f"{value!r} is not KEY=VALUE")
+    try:
+        if not math.isfinite(float(text)):
+            raise argparse.ArgumentTypeError(f"{value!r}: not a finite number")
+    except ValueError:
+        pass  # not a number: typed by the field
+    try:
+        apply_setting(EpisodeConfig(), key, text)
+    except ReplayError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("--set ")) from None
+    return key, text
+
+
+odometry_noise = finite_float(0.0, 1000.0, what="a scale")
+
+
+def add_setting_arguments(parser: argparse.ArgumentParser,
+                          reserved: dict[str, str] | None = None) -> None:
+    """--set and --odometry-noise, as record sim and bench nav take them; ``reserved`` names
+    the settings the command gives itself, with the flags that set them."""
+
+    def checked(value: str) -> tuple[str, str]:
+        key, text = setting(value)
+        flag = (reserved or {}).get(key.partition(".")[0])
+        if flag is not None:
+            raise argparse.ArgumentTypeError(f"{key}: set by {flag}, not --set")
+        return key, text
+
+    checked.__name__ = "KEY=VALUE"
+    parser.add_argument("--set", type=checked, action="append", default=[], dest="settings",
+                        metavar="KEY=VALUE",
+                        help="a setting of the episode configuration (repeatable): a field of "
+                             "config.json, group.field inside camera, robot and oracle, e.g. "
+                             "policy_on_map=false (the policy on the wheel odometry and a grid "
+                             "grown from depth) or robot.odom_noise_per_m=0.01")
+    parser.add_argument("--odometry-noise", type=odometry_noise, default=1.0, metavar="SCALE",
+                        help="multiplies the sim's odometry errors: scale errors and noise per "
+                             "metre and radian (robot.odom_error_scale in config.json)")
+
+
+def settings_of(args: argparse.Namespace) -> tuple[tuple[str, str], ...]:
+    """--odometry-noise (when not 1), then every --set in order, as (key, value) pairs."""
+    scale = args.odometry_noise
+    noise = (("robot.odom_error_scale", repr(scale)),) if scale != 1 else ()
+    return (*noise, *args.settings)
+
+
+def apply_settings(config: Any, settings: tuple[tuple[str, str], ...]) -> Any:
+    """``config`` with each (key, value) setting applied in turn."""
+    from replay.engine import apply_setting
+
+    for key, text in settings:
+        config = apply_setting(config, key, text)
+    return config
 
 
 def episode_config(args: argparse.Namespace) -> Any:
@@ -90,10 +158,11 @@ def episode_config(args: argparse.Namespace) -> Any:
         raise SimError(str(err)) from None
     oracle = (OracleConfig(miss_rate=0.1, box_jitter_px=2.0, confusion_rate=0.1)
               if args.detector_noise else OracleConfig())
-    return EpisodeConfig(scene=args.scene, target=args.target, strategy=args.strategy,
-                         seed=args.seed, max_time_s=args.max_time, model=args.model,
-                         control_rate_hz=args.control_rate, camera_rate_hz=args.camera_rate,
-                         camera=camera, oracle=oracle)
+    config = EpisodeConfig(scene=args.scene, target=args.target, strategy=args.strategy,
+                           seed=args.seed, max_time_s=args.max_time, model=args.model,
+                           control_rate_hz=args.control_rate, camera_rate_hz=args.camera_rate,
+                           camera=camera, oracle=oracle)
+    return apply_settings(config, settings_of(args))
 
 
 def episode_inputs(config: Any) -> list[Path]:

@@ -100,9 +100,10 @@ class EpisodeConfig:
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True
     annotate_detections: bool = True
-    # Whether the policy localises on the SLAM pose and plans on the map's grid (True) or on the
-    # wheel odometry and a grid it grows from depth (False).
-    policy_on_map: bool = False
+    # Whether the policy localises on the SLAM pose and plans on the map's grid (True, what the
+    # paper's robot does) or on the wheel odometry and a grid it grows from depth (False, for
+    # comparison: record sim --set policy_on_map=false).
+    policy_on_map: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.seed < 2**32:

@@ -28,6 +28,15 @@ class RobotConfig:
     odom_angular_scale_error: float = 0.02
     odom_noise_per_m: float = 0.005
     odom_noise_per_rad: float = 0.005
+    # Multiplies all four (record sim and bench nav --odometry-noise): 3 is three times the
+    # drift; logs from before it ran at 1.
+    odom_error_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        errors = (self.odom_linear_scale_error, self.odom_angular_scale_error,
+                  self.odom_noise_per_m, self.odom_noise_per_rad, self.odom_error_scale)
+        if not all(math.isfinite(e) and e >= 0 for e in errors):
+            raise ValueError("odometry errors and their scale must be finite and not negative")
 
 
 @dataclass
@@ -51,8 +60,9 @@ class Robot:
         self.odom = PlanarPose(0.0, 0.0, 0.0)
         self.obstacles = obstacles
         self._rng = rng
-        self._linear_scale = 1.0 + rng.normal(0.0, config.odom_linear_scale_error)
-        self._angular_scale = 1.0 + rng.normal(0.0, config.odom_angular_scale_error)
+        k = config.odom_error_scale
+        self._linear_scale = 1.0 + rng.normal(0.0, config.odom_linear_scale_error * k)
+        self._angular_scale = 1.0 + rng.normal(0.0, config.odom_angular_scale_error * k)
         self.velocity = Velocity(0.0, 0.0)
         self.distance_travelled = 0.0
         self.bumped = False
@@ -96,10 +106,11 @@ class Robot:
 
     def _integrate_odometry(self, moved: float, turned: float) -> None:
         c = self.config
+        k = c.odom_error_scale
         measured_move = moved * self._linear_scale + self._rng.normal(
-            0.0, c.odom_noise_per_m * math.sqrt(abs(moved)))
+            0.0, c.odom_noise_per_m * k * math.sqrt(abs(moved)))
         measured_turn = turned * self._angular_scale + self._rng.normal(
-            0.0, c.odom_noise_per_rad * math.sqrt(abs(turned)))
+            0.0, c.odom_noise_per_rad * k * math.sqrt(abs(turned)))
         heading = self.odom.yaw + measured_turn / 2
         self.odom = PlanarPose(self.odom.x + measured_move * math.cos(heading),
                                self.odom.y + measured_move * math.sin(heading),
