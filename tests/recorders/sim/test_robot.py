@@ -43,3 +43,25 @@ def test_odometry_drifts_reproducibly() -> None:
     # odometry starts at the origin of its own frame; compare displacements
     assert math.hypot(odom.x, odom.y) == pytest.approx(travelled, rel=0.1)
     assert math.hypot(odom.x, odom.y) != pytest.approx(travelled, rel=1e-6)
+
+
+def _drift(config: RobotConfig, seed: int = 7) -> float:
+    """How far the odometry's end point is from the truth's (both from the start pose)."""
+    start = PlanarPose(0.0, 0.0, 0.0)
+    robot = Robot(config, start, [], np.random.default_rng(seed))
+    for step in range(600):
+        robot.step(Velocity(0.2, 0.4 if step % 60 < 30 else -0.4), 0.1)
+    return math.hypot(robot.odom.x - robot.pose.x, robot.odom.y - robot.pose.y)
+
+
+def test_the_odometry_error_scale_multiplies_the_drift_and_one_is_todays() -> None:
+    today = _drift(RobotConfig())
+    assert _drift(RobotConfig(odom_error_scale=1.0)) == today  # to the bit
+    # Without errors only the integration's own (one step against the motion's substeps).
+    assert _drift(RobotConfig(odom_error_scale=0.0)) < 0.1 * today
+    tripled = _drift(RobotConfig(odom_error_scale=3.0))
+    assert tripled == _drift(RobotConfig(odom_error_scale=3.0))  # seeded
+    # The same draws, each error three times as large: the drift grows about as much.
+    assert 2.0 * today < tripled < 4.5 * today
+    with pytest.raises(ValueError, match="not negative"):
+        RobotConfig(odom_error_scale=-1.0)
