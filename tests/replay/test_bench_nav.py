@@ -160,7 +160,7 @@ def test_the_time_from_sighting_to_success_and_its_median(
             assert r.sighting_to_success_s == math.inf
     oracle = sorted(r.sighting_to_success_s for r in outcome.results if r.trial.strategy == "oracle")
     line = next(line for line in summary(outcome.results).splitlines() if "| oracle |" in line)
-    assert line.endswith(f"| {statistics.median(oracle):.1f} |")
+    assert line.split(" | ")[6] == f"{statistics.median(oracle):.1f}"
     assert "median sighting to success (s)" in summary(outcome.results)
 
 
@@ -207,3 +207,58 @@ def test_ray_missing_is_a_one_line_error(tmp_path: Path, monkeypatch: pytest.Mon
                  "--scenes", str(scene), "--engine", "ray", "--out-dir", str(tmp_path / "runs")]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "pip install 'objnav[ray]'" in err
+
+
+def test_settings_reach_every_episode_and_its_row(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from recorders.sim.episode import EpisodeConfig
+    from replay.reader import LogReader
+
+    scene = write(tmp_path, ONE_ROOM, "box.toml")
+    code = main(["bench", "nav", "--strategies", "oracle", "--targets", "cup", "--trials", "2",
+                 "--scenes", str(scene), "--max-time", "4", "--workers", "1",
+                 "--set", "policy_on_map=false", "--set", "oracle.min_pixels=80",
+                 "--odometry-noise", "2.5", "--out-dir", str(tmp_path / "runs"),
+                 "--csv", str(tmp_path / "rows.csv")])
+    out = capsys.readouterr().out
+    assert code == 0
+    settings = "robot.odom_error_scale=2.5 policy_on_map=false oracle.min_pixels=80"
+    assert f"settings: {settings}" in out.split("| strategy |")[0]  # above the table
+    logs = sorted((tmp_path / "runs").glob("*.mcap"))
+    assert [log.name for log in logs] == ["oracle-cup-0.mcap", "oracle-cup-1.mcap"]
+    for seed, log in enumerate(logs):
+        with LogReader(log) as reader:
+            attached = reader.attachment("config.json")
+        assert attached is not None
+        config = EpisodeConfig.from_json(attached.decode())
+        assert config.seed == seed and not config.policy_on_map
+        assert config.oracle.min_pixels == 80 and config.robot.odom_error_scale == 2.5
+    with open(tmp_path / "rows.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [row["settings"] for row in rows] == [settings, settings]
+    # The SLAM pose's and the odometry's trajectory errors, from each log.
+    assert all(0.0 < float(row["slam_ate_m"]) < 0.2 and float(row["odom_ate_m"]) > 0.0
+               for row in rows)
+    line = next(line for line in out.splitlines() if line.startswith("| oracle | 2 |"))
+    assert line.split(" | ")[7] == f"{statistics.mean(float(r['slam_ate_m']) for r in rows):.3f} / " \
+        f"{max(float(r['slam_ate_m']) for r in rows):.3f}"
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--set", "seed=3"], "seed: set by --trials, not --set"),
+    (["--set", "strategy=random"], "strategy: set by --strategies"),
+    (["--set", "robot.wheels=4"], "unknown setting 'wheels'"),
+    (["--set", "policy_on_map=maybe"], "policy_on_map=maybe: expected true or false"),
+    (["--set", "robot.odom_noise_per_m=nan"], "not a finite number"),
+    (["--set", "mapping"], "'mapping' is not KEY=VALUE"),
+    (["--odometry-noise", "-1"], "-1 is out of range"),
+])
+def test_bad_settings_are_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                       args: list[str], message: str) -> None:
+    from tests.objnav.cli.test_cli import assert_one_line_error, run
+
+    code, _, err = run(capsys, "bench", "nav", "--out-dir", tmp_path / "runs", *args)
+    assert_one_line_error(code, err, message)
+    assert code == 2 and not (tmp_path / "runs").exists()
+    with pytest.raises(ReplayError, match="the benchmark sets target per episode"):
+        NavBenchConfig(settings=(("target", "cup"),))

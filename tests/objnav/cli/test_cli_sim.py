@@ -76,3 +76,32 @@ def test_record_sim_semantic_attaches_the_model(capsys: pytest.CaptureFixture[st
                        "-o", tmp_path / "x.mcap")
     assert_one_line_error(code, err, "nope: no such model")
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_record_sim_settings_and_odometry_noise_go_into_the_configuration(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    import json
+
+    from replay.reader import LogReader
+
+    configs = {}
+    for name, extra in (("default", []), ("set", ["--set", "policy_on_map=false",
+                                                  "--set", "robot.odom_noise_per_m=0.01",
+                                                  "--odometry-noise", "3"])):
+        log = tmp_path / f"{name}.mcap"
+        code, _, err = run(capsys, "record", "sim", "--max-time", "1", "--width", "96",
+                           "--height", "72", "-o", log, *extra)
+        assert code == 0, err
+        with LogReader(log) as reader:
+            attached = reader.attachment("config.json")
+        assert attached is not None
+        configs[name] = json.loads(attached)
+    assert configs["default"]["policy_on_map"] is True
+    assert configs["default"]["robot"]["odom_error_scale"] == 1.0
+    assert configs["set"]["policy_on_map"] is False
+    assert configs["set"]["robot"]["odom_error_scale"] == 3.0
+    assert configs["set"]["robot"]["odom_noise_per_m"] == 0.01
+    code, _, err = run(capsys, "record", "sim", "-o", tmp_path / "x.mcap", "--set", "camera.lens=2")
+    assert code == 2
+    assert_one_line_error(code, err, "--set", "unknown setting 'lens'")
+    assert not (tmp_path / "x.mcap").exists()
