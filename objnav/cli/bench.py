@@ -9,7 +9,6 @@ from typing import Any
 
 from objnav.cli import bench_slam
 from objnav.cli import format as fmt
-from objnav.cli.sim import add_setting_arguments, settings_of
 from objnav.cli.args import (
     add_json_argument,
     bounded_int,
@@ -20,6 +19,7 @@ from objnav.cli.args import (
     target_list,
     workers,
 )
+from objnav.cli.sim import add_setting_arguments, settings_of
 
 
 def register(commands: Any) -> None:
