@@ -7,7 +7,7 @@ what makes a live run and its replay the same computation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -274,7 +274,10 @@ class Brain:
             mapper.integrate(frame.depth_mm, frame.intrinsics, result.camera_pose)
             grid = mapper.grid_message(frame.stamp_ns, MAP_FRAME)
             if grid is not None:
-                self._map = MapGrid(grid, mapper.config.robot_radius_m)
+                # The grid as its message carries it (the resolution a float32), as a
+                # policy-only replay reads it: the policy on the map plans on the same cells.
+                published = replace(grid, resolution=float(np.float32(grid.resolution)))
+                self._map = MapGrid(published, mapper.config.robot_radius_m)
                 outputs.append((Topic.MAP, c.grid_to_msg(grid), log_time_ns))
         return outputs
 

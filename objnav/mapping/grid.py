@@ -128,9 +128,7 @@ class MapGrid(SquareGrid):
     the message itself, so that both plan over the same cells."""
 
     def __init__(self, grid: Grid, inflated_m: float, size_m: float = 40.0) -> None:
-        # The resolution as the message carries it (a float32): the live grid, not yet
-        # serialised, plans on the same cells as the logged one a policy-only replay reads.
-        super().__init__(float(np.float32(grid.resolution)), size_m, inflated_m)
+        super().__init__(grid.resolution, size_m, inflated_m)
         self.occupied_cells = np.zeros((self.cells, self.cells), dtype=bool)
         # Observed free cells (outside the grown obstacles); neither free nor occupied: unknown.
         self.free_cells = np.zeros((self.cells, self.cells), dtype=bool)
