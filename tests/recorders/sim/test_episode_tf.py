@@ -162,8 +162,9 @@ def test_without_the_tree_an_episode_records_what_the_code_before_it_did(tmp_pat
     before = Path(__file__).resolve().parents[2] / "data" / "sim-before-tf" / "semantic-4s.mcap"
     path = tmp_path / "old-way.mcap"
     with LogWriter(path) as writer:
+        # That code's policy ran on the wheel odometry.
         run_episode(dataclasses.replace(CONFIG, max_time_s=4.0, publish_tf=False,
-                                        annotate_detections=False), writer)
+                                        annotate_detections=False, policy_on_map=False), writer)
     with LogReader(path) as now, LogReader(before) as then:
         # /slam/status (beside /slam/pose) and /clock came later than that log; everything else
         # is the same.
