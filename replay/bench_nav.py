@@ -109,7 +109,7 @@ class TrialResult:
                 "soft_spl": num(self.soft_spl), "distance_to_goal_m": num(self.distance_to_goal_m),
                 "cause": self.cause or None, "target_seen": self.target_seen, "decisions": self.decisions,
                 "saved_frames": self.saved_frames, "slam_ate_m": num(self.slam_ate_m),
-                "odom_ate_m": num(self.odom_ate_m), "settings": describe_settings(t.settings),
+                "odom_ate_m": num(self.odom_ate_m), "settings": describe_settings(t.settings) or None,
                 "log": t.log}
 
 
