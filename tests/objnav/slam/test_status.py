@@ -3,6 +3,7 @@ frames are marked so (and kept out of the map unless the mapping asks for them).
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -13,8 +14,9 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.perception.detector import CameraFrame
 from objnav.policy import PolicyConfig, Strategy, make_policy
+from objnav.policy.base import Action, Observation, Policy
 from objnav.slam import SlamConfig
-from objnav.slam.geometry import planar
+from objnav.slam.geometry import invert, matrix_from_pose, planar
 from tests.objnav.slam.test_odometry import START, render
 
 NS = 1_000_000_000
@@ -27,7 +29,25 @@ class NoDetector:
         return []
 
 
-def run_brain(mapping: MappingConfig) -> list[tuple[str, Any, int]]:
+class Recording:
+    """A random search that keeps what it was shown (to see the pose the brain hands it)."""
+
+    def __init__(self) -> None:
+        self.inner = make_policy(Strategy.RANDOM, PolicyConfig(target="cup"),
+                                 np.random.default_rng(0))
+        self.seen: list[Observation] = []
+
+    @property
+    def name(self) -> str:
+        return "recording"
+
+    def act(self, observation: Observation) -> Action:
+        self.seen.append(observation)
+        return self.inner.act(observation)
+
+
+def run_brain(mapping: MappingConfig, policy: Policy | None = None,
+              on_map: bool = False) -> list[tuple[str, Any, int]]:
     x, y, yaw = START
     poses = [(x + 0.04 * k, y, yaw) for k in range(6)]
     frames, intrinsics = render(poses)
@@ -39,9 +59,10 @@ def run_brain(mapping: MappingConfig) -> list[tuple[str, Any, int]]:
 
     # Frames 2 and 3 see noise: lost, the second re-anchors a keyframe on the odometry.
     shown = [frames[0], frames[1], noise(), noise(), frames[4], frames[5]]
-    policy = make_policy(Strategy.RANDOM, PolicyConfig(target="cup"), np.random.default_rng(0))
+    policy = policy or make_policy(Strategy.RANDOM, PolicyConfig(target="cup"),
+                                   np.random.default_rng(0))
     brain = Brain(NoDetector(), policy, BrainConfig(slam=SlamConfig(reanchor_after=2),
-                                                    mapping=mapping))
+                                                    mapping=mapping, policy_on_map=on_map))
     outputs = brain.on_message(Topic.CAMERA_INFO, c.camera_info_to_msg(intrinsics, 0, "camera"), 0)
     for k, ((rgb, depth), pose) in enumerate(zip(shown, poses, strict=True)):
         t = (k + 1) * NS
@@ -96,3 +117,31 @@ def test_the_planar_odometry_prediction_is_unchanged_by_the_motion_model() -> No
     priors = [odometry.track(k, *frame, intrinsics, planar(*pose)).prior
               for k, (frame, pose) in enumerate(zip(frames, poses, strict=True))]
     assert priors == [Prior.NONE, Prior.ODOMETRY, Prior.ODOMETRY]
+
+
+def test_on_the_map_the_policy_steps_on_the_slam_pose_and_on_the_odometry_while_lost() -> None:
+    recording = Recording()
+    outputs = run_brain(MappingConfig(), recording, on_map=True)
+    seen = recording.seen
+    assert len(seen) == 6 and all(o.odom.frame_id == "map" for o in seen)
+    slam = {p.stamp_ns: p.pose for p in (c.pose_stamped_from_msg(o[1]) for o in outputs
+                                          if o[0] == Topic.SLAM_POSE)}
+    states = [c.slam_status_from_msg(o[1]).state for o in outputs if o[0] == Topic.SLAM_STATUS]
+    x, y, yaw = START
+    odom = [matrix_from_pose(c.Pose.from_xy_yaw(x + 0.04 * k, y, yaw)) for k in range(6)]
+    # Each step's pose is the one SLAM gave the frame before it, moved on by the odometry
+    # since; the first step has no localisation yet.
+    for k in range(1, 6):
+        expected = matrix_from_pose(slam[k * NS]) @ invert(odom[k - 1]) @ odom[k]
+        assert np.allclose(matrix_from_pose(seen[k].odom.pose), expected, atol=1e-9), k
+    # Lost (frames 3 and 4, seen at steps 4 and 5): SLAM's pose is the odometry's prediction,
+    # so the pose the policy gets moves on by the odometry's 0.04 m a step.
+    assert states[2] is c.SlamState.LOST and states[3] is c.SlamState.LOST
+    lost = [np.asarray(seen[k].odom.pose.position[:2]) for k in (2, 3, 4)]
+    assert np.allclose([np.hypot(*(b - a)) for a, b in itertools.pairwise(lost)], 0.04,
+                       atol=1e-6)
+    # Off the map the same brain hands the policy the raw odometry.
+    off = Recording()
+    run_brain(MappingConfig(), off)
+    assert all(o.odom.frame_id == "odom" for o in off.seen)
+    assert [o.odom.pose for o in off.seen] != [o.odom.pose for o in seen]
