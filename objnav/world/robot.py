@@ -3,6 +3,7 @@ on the floor plan."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -18,6 +19,15 @@ class RobotConfig:
     odom_angular_scale_error: float = 0.02
     odom_noise_per_m: float = 0.005
     odom_noise_per_rad: float = 0.005
+    # Multiplies all four (record sim and bench nav --odometry-noise): 3 is three times the
+    # drift; logs from before it ran at 1.
+    odom_error_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        errors = (self.odom_linear_scale_error, self.odom_angular_scale_error,
+                  self.odom_noise_per_m, self.odom_noise_per_rad, self.odom_error_scale)
+        if not all(math.isfinite(e) and e >= 0 for e in errors):
+            raise ValueError("odometry errors and their scale must be finite and not negative")
 
 
 @dataclass

@@ -30,8 +30,9 @@ class Robot:
         self.odom = PlanarPose(0.0, 0.0, 0.0)
         self.obstacles = obstacles
         self._rng = rng
-        self._linear_scale = 1.0 + rng.normal(0.0, config.odom_linear_scale_error)
-        self._angular_scale = 1.0 + rng.normal(0.0, config.odom_angular_scale_error)
+        k = config.odom_error_scale
+        self._linear_scale = 1.0 + rng.normal(0.0, config.odom_linear_scale_error * k)
+        self._angular_scale = 1.0 + rng.normal(0.0, config.odom_angular_scale_error * k)
         self.velocity = Velocity(0.0, 0.0)
         self.distance_travelled = 0.0
         self.bumped = False
@@ -75,10 +76,11 @@ class Robot:
 
     def _integrate_odometry(self, moved: float, turned: float) -> None:
         c = self.config
+        k = c.odom_error_scale
         measured_move = moved * self._linear_scale + self._rng.normal(
-            0.0, c.odom_noise_per_m * math.sqrt(abs(moved)))
+            0.0, c.odom_noise_per_m * k * math.sqrt(abs(moved)))
         measured_turn = turned * self._angular_scale + self._rng.normal(
-            0.0, c.odom_noise_per_rad * math.sqrt(abs(turned)))
+            0.0, c.odom_noise_per_rad * k * math.sqrt(abs(turned)))
         heading = self.odom.yaw + measured_turn / 2
         self.odom = PlanarPose(self.odom.x + measured_move * math.cos(heading),
                                self.odom.y + measured_move * math.sin(heading),
