@@ -26,7 +26,7 @@ from objnav.policy import (
     Strategy,
     make_policy,
 )
-from objnav.policy.base import LATEST_SEARCH, SearchRevision
+from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
@@ -64,7 +64,7 @@ class EpisodeConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     oracle: OracleConfig = field(default_factory=OracleConfig)
     # How the strategies search and approach the target (objnav.policy.base.SearchRevision).
-    search_revision: SearchRevision = LATEST_SEARCH
+    search_revision: SearchRevision = DEFAULT_SEARCH
     # The TF tree (/tf, /tf_static, /ground_truth/tf, REP 105 frame names) and the detections
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True

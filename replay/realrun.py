@@ -46,7 +46,7 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.perception.detector import CameraFrame
 from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
-from objnav.policy.base import LATEST_SEARCH, SearchRevision
+from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 from objnav.semantic.model import SemanticModel
 from objnav.slam import SlamConfig
 from replay.errors import ReplayError
@@ -127,7 +127,7 @@ class RealRunConfig:
     # height and pitch above are its summary.
     mount_matrix: tuple[float, ...] = ()
     # How the strategy searches and approaches the target (objnav.policy.base.SearchRevision).
-    search_revision: SearchRevision = LATEST_SEARCH
+    search_revision: SearchRevision = DEFAULT_SEARCH
 
     def __post_init__(self) -> None:
         if not self.target:

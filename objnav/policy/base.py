@@ -54,6 +54,11 @@ class SearchRevision(IntEnum):
 
 
 LATEST_SEARCH = SearchRevision.SIDES_FIRST
+# What a new recording runs unless told (--set search_revision=1): SIDES_FIRST is measured
+# no better than ORIGINAL on the few episodes the protocol could afford, and on the SLAM map it
+# gave up approach spots it was driving to (a kitchenette cup, 0.6 m away, not reached in 25 s
+# that ORIGINAL reaches in 12 s), so it stays opt-in until the protocol says otherwise.
+DEFAULT_SEARCH = SearchRevision.ORIGINAL
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,9 @@ def test_the_real_run_brain_reproduces_the_sim_brains_slam_and_map(
     # the oracle's.
     assert main(["replay", str(real_run), "--ground-plane", "--camera-height", str(HEIGHT_M),
                  "--camera-pitch", str(PITCH_RAD), "--set", "slam_profile=sim",
-                 "-o", str(out)]) == 0
+                 # The simulator's new recordings draw the grid without stray blocks; a real
+                 # run's replay does so when asked.
+                 "--set", "mapping.exact_redraw=true", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "real run: semantic search for 'cup', detections logged" in text
     assert "ground plane on" in text
@@ -305,10 +307,10 @@ def test_a_tum_folder_imports_replays_and_its_slam_pose_scores_against_its_groun
 
 
 def test_a_real_run_configured_before_the_search_revisions_searches_as_it_did() -> None:
-    from objnav.policy.base import LATEST_SEARCH, SearchRevision
+    from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 
     config = RealRunConfig(target="cup")
-    assert config.search_revision is LATEST_SEARCH
+    assert config.search_revision is DEFAULT_SEARCH
     assert RealRunConfig.from_json(config.to_json(), "realrun.json") == config
     old = json.loads(config.to_json())
     del old["search_revision"]

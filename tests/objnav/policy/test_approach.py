@@ -130,7 +130,7 @@ def test_a_robot_that_sees_the_cup_reaches_it_from_the_side_it_chose(tmp_path: P
         result = run_episode(EpisodeConfig(
             scene=str(scene), strategy=Strategy.SEMANTIC_FRONTIER, target="cup", seed=2,
             max_time_s=60.0, min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
-            policy_on_map=on_map), writer)
+            policy_on_map=on_map, search_revision=SearchRevision.SIDES_FIRST), writer)
     assert result.outcome is Outcome.SUCCESS, result.summary_line()
     with LogReader(log) as reader:
         reasons = [c.decision_from_msg(m.message).reason

@@ -114,10 +114,10 @@ def test_configurations_round_trip_and_old_logs_ran_on_odometry() -> None:
 
 
 def test_new_recordings_search_by_the_latest_revision_old_logs_by_the_first() -> None:
-    from objnav.policy.base import LATEST_SEARCH, SearchRevision
+    from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 
-    assert EpisodeConfig().search_revision is LATEST_SEARCH
-    assert json.loads(EpisodeConfig().to_json())["search_revision"] == int(LATEST_SEARCH)
+    assert EpisodeConfig().search_revision is DEFAULT_SEARCH
+    assert json.loads(EpisodeConfig().to_json())["search_revision"] == int(DEFAULT_SEARCH)
     old = json.loads(EpisodeConfig().to_json())
     del old["search_revision"]
     assert EpisodeConfig.from_json(json.dumps(old)).search_revision is SearchRevision.ORIGINAL
