@@ -61,6 +61,19 @@ LATEST_SEARCH = SearchRevision.SIDES_FIRST
 DEFAULT_SEARCH = SearchRevision.ORIGINAL
 
 
+@dataclass
+class DecisionCount:
+    """The sequence numbers of a strategy's decisions: 0, 1, 2, ... in the order they are made."""
+
+    made: int = 0
+
+    def take(self) -> int:
+        """The next decision's number."""
+        number = self.made
+        self.made += 1
+        return number
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     target: str

@@ -26,7 +26,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
-from objnav.policy.base import Action, Observation, PolicyConfig, SearchRevision
+from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, SearchRevision
 from objnav.policy.exploration import (
     Frontier,
     FrontierGrid,
@@ -119,7 +119,7 @@ class SemanticFrontierSearch:
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._unreachable = 0
         self._here = (0.0, 0.0)
-        self._sequence = 0
+        self._decisions = DecisionCount()
         # The target's share of images per room type, scaled so that its likeliest type is 1.
         rooms = config.model.rooms if config.model is not None else {}
         likeliest = max((shares.get(config.target, 0.0) for shares in rooms.values()), default=0.0)
@@ -247,7 +247,7 @@ class SemanticFrontierSearch:
         goal = self._goal
         memory = goal.memory if goal else None
         decision = Decision(
-            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            stamp_ns=observation.stamp_ns, sequence=self._decisions.take(), mode=mode,
             strategy=self.name, target=self.config.target,
             chosen_class=goal.label if goal else "",
             chosen_instance=memory.instance_id if memory else -1,
@@ -255,7 +255,6 @@ class SemanticFrontierSearch:
             candidates=tuple(c for _, _, c in candidates[:10]),
             goal=Pose.from_xy_yaw(goal.x, goal.y, 0.0) if goal else None,
             reason=reason, frame_id=observation.odom.frame_id)
-        self._sequence += 1
         return decision
 
     def act(self, observation: Observation) -> Action:

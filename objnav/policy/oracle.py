@@ -18,6 +18,7 @@ from scipy import ndimage
 from objnav.messages.convert import Decision, DecisionMode, Pose, Velocity
 from objnav.policy.base import (
     Action,
+    DecisionCount,
     GroundTruth,
     Observation,
     PolicyConfig,
@@ -162,7 +163,7 @@ class OracleSearch:
             raise PolicyError(f"the oracle finds no free cell within reach of a {config.target}")
         self._navigator = Navigator(config)  # for its back-off when blocked
         self._localiser = SceneLocaliser(self.truth) if self.truth.obstacles is not None else None
-        self._sequence = 0
+        self._decisions = DecisionCount()
         self._started = False
         self._arrived = False
         self._facing_since: int | None = None
@@ -301,11 +302,10 @@ class OracleSearch:
                 goal: tuple[float, float]) -> Decision:
         mx, my = self.truth.to_map(*goal)
         decision = Decision(
-            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            stamp_ns=observation.stamp_ns, sequence=self._decisions.take(), mode=mode,
             strategy=self.name, target=self.config.target, chosen_class=self.config.target,
             chosen_score=1.0, goal=Pose.from_xy_yaw(mx, my, 0.0), reason=reason,
             frame_id=observation.odom.frame_id)
-        self._sequence += 1
         return decision
 
     def act(self, observation: Observation) -> Action:

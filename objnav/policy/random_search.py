@@ -9,7 +9,7 @@ from enum import Enum
 import numpy as np
 
 from objnav.messages.convert import Decision, DecisionMode, Velocity
-from objnav.policy.base import Action, Observation, PolicyConfig, approach, best_of_class
+from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, approach, best_of_class
 
 STUCK_WINDOW_NS = 1_500_000_000
 
@@ -33,7 +33,7 @@ class RandomSearch:
         self._drive_left_m = 0.0
         self._last_xy: tuple[float, float] | None = None
         self._progress_at: tuple[int, float, float] | None = None
-        self._sequence = 0
+        self._decisions = DecisionCount()
         self._started = False
 
     @property
@@ -42,11 +42,10 @@ class RandomSearch:
 
     def _decision(self, stamp_ns: int, mode: DecisionMode, reason: str, chosen: str = "",
                   instance: int = -1) -> Decision:
-        decision = Decision(stamp_ns=stamp_ns, sequence=self._sequence, mode=mode,
+        decision = Decision(stamp_ns=stamp_ns, sequence=self._decisions.take(), mode=mode,
                             strategy=self.name, target=self.config.target, chosen_class=chosen,
                             chosen_instance=instance, chosen_score=1.0 if chosen else 0.0,
                             reason=reason, frame_id="odom")
-        self._sequence += 1
         return decision
 
     def _new_move(self, observation: Observation, why: str) -> Decision:
@@ -78,7 +77,7 @@ class RandomSearch:
             return Action(approach(target, observation, config), decision)
         if self._phase is _Phase.APPROACH or not self._started:
             self._started = True
-            decision = self._new_move(observation, "start" if self._sequence == 0 else "target lost")
+            decision = self._new_move(observation, "start" if self._decisions.made == 0 else "target lost")
         x, y = observation.odom.pose.position[:2]
         if self._phase is _Phase.TURN:
             error = _wrap(self._heading - observation.odom.pose.yaw)

@@ -18,7 +18,7 @@ import numpy as np
 
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
-from objnav.policy.base import Action, Observation, PolicyConfig, SearchRevision
+from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory, Remembered
 from objnav.policy.navigation import Navigator, TargetRule, wrap
 from objnav.policy.random_move import MoveKind, RandomMoves, RandomMoveWeights
@@ -65,7 +65,7 @@ class SemanticSearch:
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._unreachable = 0
-        self._sequence = 0
+        self._decisions = DecisionCount()
 
     @property
     def name(self) -> str:
@@ -102,7 +102,7 @@ class SemanticSearch:
         """The decision record; ``place`` is the goal of a random move (no object chosen)."""
         goal = self._goal
         decision = Decision(
-            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            stamp_ns=observation.stamp_ns, sequence=self._decisions.take(), mode=mode,
             strategy=self.name, target=self.config.target,
             chosen_class=goal.class_name if goal else "",
             chosen_instance=goal.instance_id if goal else -1,
@@ -111,7 +111,6 @@ class SemanticSearch:
             goal=(Pose.from_xy_yaw(goal.x, goal.y, 0.0) if goal else
                   Pose.from_xy_yaw(*place, 0.0) if place else None),
             reason=reason, frame_id=observation.odom.frame_id)
-        self._sequence += 1
         return decision
 
     def _stuck(self, observation: Observation, distance: float) -> bool:

@@ -23,7 +23,7 @@ from scipy import ndimage
 
 from objnav.messages.convert import Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanningGrid
-from objnav.policy.base import Action, Observation, PolicyConfig
+from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig
 from objnav.policy.memory import ObjectMemory
 from objnav.policy.navigation import Navigator, TargetRule, wrap
 
@@ -196,7 +196,7 @@ class TraversalSearch:
         self._memory = ObjectMemory()
         self._target = TargetRule(config, self._navigator)
         self._mode: _Mode | None = None
-        self._sequence = 0
+        self._decisions = DecisionCount()
         self._anchor: tuple[float, float] | None = None  # where following this wall began
         self._followed_m = 0.0
         self._leave_heading = 0.0
@@ -213,12 +213,11 @@ class TraversalSearch:
                 chosen: str = "", instance: int = -1,
                 goal: tuple[float, float] | None = None) -> Decision:
         decision = Decision(
-            stamp_ns=observation.stamp_ns, sequence=self._sequence, mode=mode,
+            stamp_ns=observation.stamp_ns, sequence=self._decisions.take(), mode=mode,
             strategy=self.name, target=self.config.target, chosen_class=chosen,
             chosen_instance=instance, chosen_score=1.0 if chosen else 0.0,
             goal=Pose.from_xy_yaw(goal[0], goal[1], 0.0) if goal else None,
             reason=reason, frame_id=observation.odom.frame_id)
-        self._sequence += 1
         return decision
 
     def act(self, observation: Observation) -> Action:
