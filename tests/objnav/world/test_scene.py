@@ -141,7 +141,7 @@ def _crowded(objects: int, side: int) -> str:
 
 def test_ten_thousand_objects_validate_near_linearly(tmp_path: Path,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
-    from recorders.sim import geometry
+    from objnav.world import geometry
 
     # Counted, not timed: each thing is tested against the few near it, not against all.
     tests = 0
