@@ -76,6 +76,10 @@ class EpisodeConfig:
     # The map's grid without the stray blocks that octree cubes just outside a redraw window
     # painted (MappingConfig.exact_redraw); off for logs recorded before it.
     exact_map_redraw: bool = True
+    # The map's grid drawn from a band volume ray-cast in numpy, not read back from the octree's
+    # leaves (MappingConfig.band_volume: a fraction of the brain's cost); off for logs
+    # recorded before it.
+    map_band_volume: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.seed < 2**32:
@@ -112,6 +116,7 @@ class EpisodeConfig:
             # Nor did their policy use the SLAM pose and the map.
             values.setdefault("policy_on_map", False)
             values.setdefault("exact_map_redraw", False)
+            values.setdefault("map_band_volume", False)
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
                        robot=robot, oracle=oracle)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -199,7 +204,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
     # has (so logs recorded before the setting existed replay identical).
     mapping = (MappingConfig(max_range_m=min(MappingConfig.max_range_m, config.camera.far_m),
                              robot_radius_m=config.robot.radius_m, lost_keyframes=True,
-                             exact_redraw=config.exact_map_redraw)
+                             exact_redraw=config.exact_map_redraw,
+                             band_volume=config.map_band_volume)
                if config.mapping else None)
     return Brain(detector, policy, BrainConfig(camera_height_m=config.camera.height_m,
                                                camera_pitch_rad=config.camera.pitch_rad,

@@ -78,6 +78,12 @@ class PassableGrid(SquareGrid):
         big_occupied = leaves.occupied[big]
         occupied |= _cover(occupied.shape, blocks, big_occupied)
         free |= _cover(free.shape, blocks, ~big_occupied)
+        self.set_window(window, occupied, free)
+
+    def set_window(self, window: tuple[int, int, int, int], occupied: npt.NDArray[np.bool_],
+                   free: npt.NDArray[np.bool_]) -> None:
+        """The cells of ``window`` replaced (occupied wins over free)."""
+        r0, r1, c0, c1 = window
         self.occupied_cells[r0:r1, c0:c1] = occupied
         self.free_cells[r0:r1, c0:c1] = free & ~occupied
 

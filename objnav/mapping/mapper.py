@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from objnav.mapping.band import BandVolume
 from objnav.mapping.errors import MappingError
 from objnav.mapping.grid import PassableGrid
 from objnav.mapping.octree import OccupancyOctree
@@ -40,6 +41,10 @@ class MappingConfig:
     # query returns those, one key short of the box) paints nothing. False, as the grid was
     # drawn before: such a cube paints a block across the window, free or occupied.
     exact_redraw: bool = False
+    # True: the grid is drawn from the band's own log-odds volume, ray-cast in numpy
+    # (objnav.mapping.band), and the octree is filled only when asked for; False, as before:
+    # the grid redrawn from the octree's leaves over each keyframe's window.
+    band_volume: bool = False
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.resolution_m <= 0.5:
@@ -58,10 +63,23 @@ class MappingConfig:
 class Mapper:
     def __init__(self, config: MappingConfig | None = None) -> None:
         self.config = config or MappingConfig()
-        self.octree = OccupancyOctree(self.config.resolution_m)
+        self._octree = OccupancyOctree(self.config.resolution_m)
         self.grid = PassableGrid(self.config.resolution_m, self.config.size_m)
+        self.band = (BandVolume(self.grid, self.config.band_min_m, self.config.band_max_m)
+                     if self.config.band_volume else None)
         self.keyframes = 0
         self._last_pose: Matrix | None = None
+        # Clouds (and origins) not yet in the octree: with the band volume nothing reads it
+        # while mapping, so its ray casting waits until someone does.
+        self._pending: list[tuple[npt.NDArray[np.float64], tuple[float, float, float]]] = []
+
+    @property
+    def octree(self) -> OccupancyOctree:
+        """The 3-D map, every keyframe integrated so far in it."""
+        for cloud, origin in self._pending:
+            self._octree.insert(cloud, origin, self.config.max_range_m)
+        self._pending.clear()
+        return self._octree
 
     def wants(self, camera_pose: Matrix) -> bool:
         """Whether a keyframe at ``camera_pose`` is far enough from the last one mapped."""
@@ -82,8 +100,11 @@ class Mapper:
         optical = depth_cloud(depth_mm, intrinsics, stride, 0.05, math.inf)
         cloud = voxel_down_sample(transform_points(camera_pose, optical), config.resolution_m)
         origin = camera_pose[:3, 3]
-        self.octree.insert(cloud, (float(origin[0]), float(origin[1]), float(origin[2])),
-                           config.max_range_m)
+        sensor = (float(origin[0]), float(origin[1]), float(origin[2]))
+        if self.band is None:
+            self._octree.insert(cloud, sensor, config.max_range_m)
+        else:
+            self._pending.append((cloud, sensor))
         self.keyframes += 1
         if len(cloud) == 0:
             return
@@ -95,11 +116,15 @@ class Mapper:
         low = np.minimum(ends.min(axis=0), origin) - margin
         high = np.maximum(ends.max(axis=0), origin) + margin
         window = self.grid.window((float(low[0]), float(low[1])), (float(high[0]), float(high[1])))
+        if self.band is not None:
+            self.band.insert(cloud, origin, config.max_range_m, window)
+            self.grid.set_window(window, *self.band.project(window))
+            return
         r0, r1, c0, c1 = window
         x0, y0 = self.grid.centre(r0, c0)
         x1, y1 = self.grid.centre(r1 - 1, c1 - 1)
         half = config.resolution_m / 2
-        leaves = self.octree.leaves((x0 - half, y0 - half, config.band_min_m),
+        leaves = self._octree.leaves((x0 - half, y0 - half, config.band_min_m),
                                     (x1 + half, y1 + half, config.band_max_m))
         self.grid.redraw(window, leaves, exact=config.exact_redraw)
 

@@ -63,9 +63,10 @@ def test_the_real_run_brain_reproduces_the_sim_brains_slam_and_map(
     # the oracle's.
     assert main(["replay", str(real_run), "--ground-plane", "--camera-height", str(HEIGHT_M),
                  "--camera-pitch", str(PITCH_RAD), "--set", "slam_profile=sim",
-                 # The simulator's new recordings draw the grid without stray blocks; a real
-                 # run's replay does so when asked.
-                 "--set", "mapping.exact_redraw=true", "-o", str(out)]) == 0
+                 # The simulator's new recordings draw the grid without stray blocks, from the
+                 # band volume; a real run's replay does so when asked.
+                 "--set", "mapping.exact_redraw=true", "--set", "mapping.band_volume=true",
+                 "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "real run: semantic search for 'cup', detections logged" in text
     assert "ground plane on" in text

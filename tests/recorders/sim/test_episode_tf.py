@@ -169,6 +169,7 @@ def test_without_the_tree_an_episode_records_what_the_code_before_it_did(tmp_pat
         # That code's policy ran on the wheel odometry.
         run_episode(dataclasses.replace(CONFIG, max_time_s=4.0, publish_tf=False,
                                         annotate_detections=False, exact_map_redraw=False,
+                                        map_band_volume=False,
                                         policy_on_map=False), writer)
     with LogReader(path) as now, LogReader(before) as then:
         # /slam/status (beside /slam/pose) and /clock came later than that log; everything else
