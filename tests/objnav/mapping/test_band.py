@@ -4,6 +4,7 @@ grid read off the octree's leaves; the octree it defers is the one the leaves' m
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -68,7 +69,8 @@ def turning_mapper(band_volume: bool) -> Mapper:
     return mapper
 
 
-def test_the_band_volume_grid_is_close_to_the_octrees_and_the_octree_the_same() -> None:
+def test_the_band_volume_grid_is_close_to_the_octrees_and_the_octree_the_same(
+        tmp_path: Path) -> None:
     leaves, band = turning_mapper(False), turning_mapper(True)
     state = {name: np.where(m.grid.occupied_cells, 2, np.where(m.grid.free_cells, 1, 0))
              for name, m in (("leaves", leaves), ("band", band))}
@@ -78,8 +80,10 @@ def test_the_band_volume_grid_is_close_to_the_octrees_and_the_octree_the_same() 
     occupied = state["leaves"] == 2, state["band"] == 2
     assert (occupied[0] & occupied[1]).sum() / (occupied[0] | occupied[1]).sum() > 0.95
     # The deferred octree holds every keyframe, as the one filled keyframe by keyframe does.
-    assert band.octree.leaf_count == leaves.octree.leaf_count
-    assert band.octree.memory_bytes == leaves.octree.memory_bytes
+    band.octree.write_binary(tmp_path / "deferred.bt")
+    leaves.octree.write_binary(tmp_path / "each.bt")
+    assert (tmp_path / "deferred.bt").read_bytes() == (tmp_path / "each.bt").read_bytes()
+    assert band.octree.leaf_count == leaves.octree.leaf_count > 1000
     assert band.keyframes == leaves.keyframes == 8
 
 
