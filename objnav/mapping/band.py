@@ -84,8 +84,8 @@ class BandVolume:
         along = self._index([np.floor(start[k] + pace[ray, k].astype(np.float32) * number)
                              .astype(np.int32) for k in range(3)], shape, window)
         ends = self._index(list(keys.T.astype(np.int32)), shape, window)
-        # A ray that ends in range frees the voxels before its end voxel, not that one.
-        free = along[(along >= 0) & ~(hit[ray] & (along == ends[ray]))]
+        # The end voxel of a ray in range is a hit, and hits win: nothing to skip here.
+        free = along[along >= 0]
         missed = np.zeros(shape[0] * shape[1] * shape[2], dtype=bool)
         missed[free] = True
         hits = np.zeros_like(missed)
