@@ -61,6 +61,7 @@ log = logging.getLogger(__name__)
 # unsafe: it is passed over and the state rebuilt from the start.
 STATE_CLASSES: dict[str, frozenset[str]] = {
     "objnav.brain": frozenset({"Brain"}),
+    "objnav.mapping.band": frozenset({"BandVolume"}),
     "objnav.mapping.grid": frozenset({"MapGrid", "PassableGrid"}),
     "objnav.mapping.mapper": frozenset({"Mapper"}),
     "objnav.mapping.octree": frozenset({"OccupancyOctree"}),
