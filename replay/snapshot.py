@@ -50,7 +50,8 @@ from objnav.outputs import OutputExistsError, write_bytes
 from replay.errors import ReplayError
 
 MAGIC = b"objnav-snapshot\n"
-SNAPSHOT_FORMAT = 2
+# 3: the mapper holds its octree as _octree (filled when read) and may hold a band volume.
+SNAPSHOT_FORMAT = 3
 SUFFIX = ".snapshot"
 MAX_HEADER_BYTES = 4096
 

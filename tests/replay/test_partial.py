@@ -17,6 +17,7 @@ from replay.engine import Snapshots, replay_log
 from replay.modes import Nodes
 from replay.reader import LogReader
 from replay.snapshot import (
+    SNAPSHOT_FORMAT,
     SnapshotError,
     SnapshotHeader,
     dumps_state,
@@ -168,7 +169,8 @@ def test_snapshot_header_round_trip_and_damage(tmp_path: Path) -> None:
     written = read_header(path)
     assert written.payload_sha256 and replace(written, payload_sha256="") == header
     with pytest.raises(SnapshotError, match="snapshot format 9"):
-        SnapshotHeader.from_json(header.to_json().replace('"format": 2', '"format": 9'), "x")
+        SnapshotHeader.from_json(header.to_json().replace(f'"format": {SNAPSHOT_FORMAT}',
+                                                           '"format": 9'), "x")
     (tmp_path / "junk.snapshot").write_bytes(b"not one")
     with pytest.raises(SnapshotError, match=r"junk\.snapshot: not an objnav snapshot"):
         read_header(tmp_path / "junk.snapshot")
