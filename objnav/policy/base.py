@@ -51,9 +51,13 @@ class SearchRevision(IntEnum):
     # progress; the decision node's bookkeeping without wasted turns and detours; frontier
     # search's last resort the nearest frontier, its weights tuned.
     SIDES_FIRST = 1
+    # SIDES_FIRST, but a spot the robot cannot get nearer to (what is ahead closer than the stop
+    # distance, the spot beside it) counts as reached once within SPOT_NEAR_M: on the SLAM map
+    # a spot 0.3 m off beside the table was turned at for 6 s and given up.
+    SIDES_NEAR = 2
 
 
-LATEST_SEARCH = SearchRevision.SIDES_FIRST
+LATEST_SEARCH = SearchRevision.SIDES_NEAR
 # What a new recording runs unless told (--set search_revision=1): SIDES_FIRST is measured
 # no better than ORIGINAL on the few episodes the protocol could afford, and on the SLAM map it
 # gave up approach spots it was driving to (a kitchenette cup, 0.6 m away, not reached in 25 s

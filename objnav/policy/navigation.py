@@ -54,6 +54,11 @@ CREEP_PROGRESS_M = 0.05
 CREEP_STALL_NS = 3_000_000_000
 DRIVE_STALL_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
+# SearchRevision.SIDES_NEAR: within this of the spot and NEAR_STALL_NS without NEAR_PROGRESS_M
+# nearer (the way ahead blocked at the stop distance), the robot is as near as it gets: there.
+SPOT_NEAR_M = 0.5
+NEAR_PROGRESS_M = 0.05
+NEAR_STALL_NS = 1_000_000_000
 # On the way to the spot a heading is driven with this much free depth (steer's rule for a goal
 # this far): the path winds between furniture there, and asking for the full metre of free
 # depth held the robot turning on the spot beside a table.
@@ -406,6 +411,8 @@ class SpotApproach:
         self._unreachable = 0
         self._creep = _Progress(CREEP_PROGRESS_M)
         self._drive = _Progress(0.2)
+        self._near = _Progress(NEAR_PROGRESS_M)
+        self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
         self._facing_since: int | None = None
         self._notes: list[str] = []
 
@@ -444,6 +451,7 @@ class SpotApproach:
         self.spot, self.at_spot, self._unreachable = best, False, 0
         self._creep.reset()
         self._drive.reset()
+        self._near.reset()
         if best is not None:
             self._notes.append(f"approach side: {best.x:.2f}, {best.y:.2f} "
                                f"({best.cost:.1f} m, sees the target)")
@@ -469,7 +477,7 @@ class SpotApproach:
             return self._without_spot(observation, seen, target)
         if not self.at_spot:
             distance = distance_to(observation, spot.x, spot.y)
-            if distance >= SPOT_REACHED_M:
+            if distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance):
                 navigator = self.navigator
                 if navigator.status is PlanStatus.UNREACHABLE:
                     self._unreachable += 1
@@ -498,6 +506,14 @@ class SpotApproach:
         if self._creep.stalled_ns(stamp, depth) > CREEP_STALL_NS:
             return self._give_up("no progress creeping at it")
         return approach(seen, observation, config)
+
+    def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
+        """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for
+        NEAR_STALL_NS (what is ahead holds the robot at the stop distance)."""
+        if not self._near_counts or distance >= SPOT_NEAR_M:
+            self._near.reset()
+            return False
+        return self._near.stalled_ns(stamp_ns, distance) > NEAR_STALL_NS
 
     def _without_spot(self, observation: Observation, seen: Detection | None,
                       target: tuple[float, float]) -> Velocity:

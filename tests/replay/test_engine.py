@@ -9,6 +9,7 @@ import pytest
 from objnav.cli.main import main
 from objnav.episode import EpisodeConfig
 from objnav.messages import Topic
+from objnav.policy.base import SearchRevision
 from objnav.world.camera import CameraConfig
 from recorders.logwriter import Attachment, LogWriter
 from recorders.sim.episode import run_episode
@@ -90,6 +91,10 @@ def test_settings_are_typed_and_checked() -> None:
     config = EpisodeConfig()
     assert apply_setting(config, "oracle.min_pixels", "80").oracle.min_pixels == 80
     assert apply_setting(config, "target", "mouse").target == "mouse"
+    # A revision by its number, as config.json holds it (and as --set search_revision=1 reads).
+    assert apply_setting(config, "search_revision", "1").search_revision is SearchRevision.SIDES_FIRST
+    with pytest.raises(ReplayError, match="not one of 0, 1, 2"):
+        apply_setting(config, "search_revision", "9")
     with pytest.raises(ReplayError, match=r"--set oracle\.bogus: unknown setting 'bogus'"):
         apply_setting(config, "oracle.bogus", "1")
     with pytest.raises(ReplayError, match="expected int"):

@@ -17,7 +17,14 @@ from objnav.policy import Strategy
 from objnav.policy.approach import APPROACH_FAR_M, APPROACH_NEAR_M, approach_spots, line_of_sight
 from objnav.policy.base import PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory
-from objnav.policy.navigation import CLEARANCE_M, CREEP_STALL_NS, Navigator, TargetRule
+from objnav.policy.navigation import (
+    CLEARANCE_M,
+    CREEP_STALL_NS,
+    DRIVE_STALL_NS,
+    NEAR_STALL_NS,
+    Navigator,
+    TargetRule,
+)
 from objnav.world.camera import CameraConfig
 from recorders.logwriter import LogWriter
 from recorders.sim.episode import Outcome, run_episode
@@ -117,6 +124,43 @@ def test_a_creep_that_gets_no_closer_is_given_up_for_another_side() -> None:
 def test_a_creep_that_gets_closer_goes_on() -> None:
     notes, _ = creep(None, 6.0)
     assert not any("given up" in n for n in notes)
+
+
+def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, str]]:
+    """The target rule with the robot held 0.33 m short of the spot it chose (east of the
+    table, facing the cup 1.2 m off, what is ahead 0.4 m away: nearer than the stop distance,
+    as the table's corner held the robot on the SLAM map): the notes published, with times."""
+    grid = map_grid(table_room(), 0.0, 0.0)
+    config = PolicyConfig(target="cup", search_revision=revision)
+    navigator = Navigator(config)
+    rule = TargetRule(config, navigator)
+    memory = ObjectMemory()
+    notes = []
+    for k in range(round(seconds * 10)):
+        o = observe(k / 10, 3.5, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid, front=0.4,
+                    depth=1.2)
+        navigator.observe(o)
+        memory.remember(o)
+        step = rule.act(o, memory)
+        assert step is not None
+        if step.note is not None:
+            notes.append((k / 10, step.note))
+    return notes
+
+
+def test_a_spot_the_robot_cannot_get_nearer_to_counts_as_reached() -> None:
+    # Revision 2: as near as it gets within SPOT_NEAR_M, it is there, turns to the cup and
+    # creeps; the creep getting no closer either, the side is given up after the creep's stall.
+    notes = held_short(SearchRevision.SIDES_NEAR, 7.0)
+    assert notes[0][1].startswith("approach side: 3.1")
+    given_up = [(t, n) for t, n in notes if "given up" in n]
+    assert given_up and "no progress creeping at it" in given_up[0][1]
+    limit = (NEAR_STALL_NS + CREEP_STALL_NS) / 1e9
+    assert limit <= given_up[0][0] <= limit + 0.5
+    # Revision 1 (as its logs replay): it drives at the spot until its drive stalls.
+    old = [(t, n) for t, n in held_short(SearchRevision.SIDES_FIRST, 7.0) if "given up" in n]
+    assert old and "no progress driving there" in old[0][1]
+    assert old[0][0] >= DRIVE_STALL_NS / 1e9
 
 
 @pytest.mark.parametrize("on_map", [False, True])
