@@ -19,6 +19,7 @@ from objnav.policy.base import (
     PolicyConfig,
     SearchRevision,
     approach,
+    bearing_of,
     best_of_class,
     steer,
 )
@@ -59,6 +60,10 @@ UNREACHABLE_PLANS = 3
 SPOT_NEAR_M = 0.5
 NEAR_PROGRESS_M = 0.05
 NEAR_STALL_NS = 1_000_000_000
+# ... and there, with the target in view, it creeps at this speed while the target is within
+# CREEP_AIM_RAD of the image's centre (turns to it first).
+CREEP_MPS = 0.15
+CREEP_AIM_RAD = 0.15
 # On the way to the spot a heading is driven with this much free depth (steer's rule for a goal
 # this far): the path winds between furniture there, and asking for the full metre of free
 # depth held the robot turning on the spot beside a table.
@@ -413,6 +418,7 @@ class SpotApproach:
         self._drive = _Progress(0.2)
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
+        self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
 
@@ -452,6 +458,7 @@ class SpotApproach:
         self._creep.reset()
         self._drive.reset()
         self._near.reset()
+        self._blocked_since = None
         if best is not None:
             self._notes.append(f"approach side: {best.x:.2f}, {best.y:.2f} "
                                f"({best.cost:.1f} m, sees the target)")
@@ -491,6 +498,8 @@ class SpotApproach:
             self.at_spot, self._facing_since = True, None
             self._creep.reset()
         # There: turn to the target, then creep at it by sight while that brings it closer.
+        if self._near_counts and seen is not None:
+            return self._creep_at(observation, seen, target, stamp)
         bearing = bearing_to(observation, *target)
         if abs(bearing) > FACING_RAD or seen is None:
             self._creep.reset()
@@ -506,6 +515,36 @@ class SpotApproach:
         if self._creep.stalled_ns(stamp, depth) > CREEP_STALL_NS:
             return self._give_up("no progress creeping at it")
         return approach(seen, observation, config)
+
+    def _creep_at(self, observation: Observation, seen: Detection, target: tuple[float, float],
+                  stamp_ns: int) -> Velocity:
+        """SearchRevision.SIDES_NEAR, at the spot with the target in view: straight at it by
+        its bearing in the image, forward while what is ahead is beyond the stop distance; given
+        up when that stops bringing it closer. (Revision 1 turned by the remembered position and
+        steered round what was ahead: a table's edge 0.6 m off sent it to the free edge of the
+        view and back, 10 s at one spot.)"""
+        config = self.config
+        self._facing_since = None
+        depth = seen.position[2] if seen.position is not None else distance_to(observation, *target)
+        if self._creep.stalled_ns(stamp_ns, depth) > CREEP_STALL_NS:
+            return self._give_up("no progress creeping at it")
+        assert observation.intrinsics is not None  # a detection came with a camera frame
+        bearing = bearing_of(seen, observation.intrinsics)
+        turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
+        if abs(bearing) > CREEP_AIM_RAD:
+            return Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing))
+        if depth <= config.stop_distance_m:
+            return Velocity(0.0, turn)
+        if observation.front_clearance_m <= config.stop_distance_m:
+            # Aimed at it and held at the stop distance short of it: no creep will get closer.
+            if self._blocked_since is None:
+                self._blocked_since = stamp_ns
+            if (depth > config.arrive_distance_m
+                    and stamp_ns - self._blocked_since > NEAR_STALL_NS):
+                return self._give_up("the way to it is blocked")
+            return Velocity(0.0, turn)
+        self._blocked_since = None
+        return Velocity(CREEP_MPS, turn)
 
     def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
         """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for

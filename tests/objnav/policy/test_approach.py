@@ -3,6 +3,7 @@ first try, and a creep given up on lack of progress, not after a fixed time."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -15,10 +16,11 @@ from objnav.messages import Topic
 from objnav.messages import convert as c
 from objnav.policy import Strategy
 from objnav.policy.approach import APPROACH_FAR_M, APPROACH_NEAR_M, approach_spots, line_of_sight
-from objnav.policy.base import PolicyConfig, SearchRevision
+from objnav.policy.base import Observation, PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory
 from objnav.policy.navigation import (
     CLEARANCE_M,
+    CREEP_MPS,
     CREEP_STALL_NS,
     DRIVE_STALL_NS,
     NEAR_STALL_NS,
@@ -86,12 +88,13 @@ def test_the_approach_side_is_chosen_before_the_first_try() -> None:
                           CLEARANCE_M) == []
 
 
-def creep(depth_of: float | None, seconds: float) -> tuple[list[str], list[float]]:
+def creep(depth_of: float | None, seconds: float,
+          revision: SearchRevision = SearchRevision.SIDES_FIRST) -> tuple[list[str], list[float]]:
     """The target rule at the east spot, facing the cup in view; the cup's depth stays
     ``depth_of`` (None: it shrinks 0.1 m/s, the creep gets closer). The notes published and
     their times."""
     grid = map_grid(table_room(), 0.0, 0.0)
-    config = PolicyConfig(target="cup", search_revision=SearchRevision.SIDES_FIRST)
+    config = PolicyConfig(target="cup", search_revision=revision)
     navigator = Navigator(config)
     rule = TargetRule(config, navigator)
     memory = ObjectMemory()
@@ -111,8 +114,9 @@ def creep(depth_of: float | None, seconds: float) -> tuple[list[str], list[float
     return notes, times
 
 
-def test_a_creep_that_gets_no_closer_is_given_up_for_another_side() -> None:
-    notes, times = creep(0.8, 8.0)
+@pytest.mark.parametrize("revision", [SearchRevision.SIDES_FIRST, SearchRevision.SIDES_NEAR])
+def test_a_creep_that_gets_no_closer_is_given_up_for_another_side(revision: SearchRevision) -> None:
+    notes, times = creep(0.8, 8.0, revision)
     assert notes[0].startswith("approach side: 3.")  # the east end, where the robot stands
     given_up = [k for k, n in enumerate(notes) if "given up: no progress creeping" in n]
     assert given_up
@@ -121,9 +125,17 @@ def test_a_creep_that_gets_no_closer_is_given_up_for_another_side() -> None:
     assert any(n.startswith("approach side:") for n in notes[given_up[0] + 1:])  # the next one
 
 
-def test_a_creep_that_gets_closer_goes_on() -> None:
-    notes, _ = creep(None, 6.0)
+@pytest.mark.parametrize("revision", [SearchRevision.SIDES_FIRST, SearchRevision.SIDES_NEAR])
+def test_a_creep_that_gets_closer_goes_on(revision: SearchRevision) -> None:
+    notes, _ = creep(None, 6.0, revision)
     assert not any("given up" in n for n in notes)
+
+
+def centred_at(o: Observation, u: float) -> Observation:
+    """``o`` with its detections' boxes centred at image column ``u`` (the camera's centre is
+    at 31.5)."""
+    return dataclasses.replace(o, detections=tuple(
+        dataclasses.replace(d, box=(u - 2.0, 21.5, u + 2.0, 25.5)) for d in o.detections))
 
 
 def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, str]]:
@@ -137,8 +149,8 @@ def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, st
     memory = ObjectMemory()
     notes = []
     for k in range(round(seconds * 10)):
-        o = observe(k / 10, 3.5, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid, front=0.4,
-                    depth=1.2)
+        o = centred_at(observe(k / 10, 3.5, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid,
+                               front=0.4, depth=1.2), 31.5)
         navigator.observe(o)
         memory.remember(o)
         step = rule.act(o, memory)
@@ -149,18 +161,38 @@ def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, st
 
 
 def test_a_spot_the_robot_cannot_get_nearer_to_counts_as_reached() -> None:
-    # Revision 2: as near as it gets within SPOT_NEAR_M, it is there, turns to the cup and
-    # creeps; the creep getting no closer either, the side is given up after the creep's stall.
+    # Revision 2: as near as it gets within SPOT_NEAR_M, it is there, aimed at the cup in view;
+    # held at the stop distance short of it, the side is given up a moment later.
     notes = held_short(SearchRevision.SIDES_NEAR, 7.0)
     assert notes[0][1].startswith("approach side: 3.1")
     given_up = [(t, n) for t, n in notes if "given up" in n]
-    assert given_up and "no progress creeping at it" in given_up[0][1]
-    limit = (NEAR_STALL_NS + CREEP_STALL_NS) / 1e9
-    assert limit <= given_up[0][0] <= limit + 0.5
+    assert given_up and "the way to it is blocked" in given_up[0][1]
+    assert 2 * NEAR_STALL_NS / 1e9 <= given_up[0][0] <= 2 * NEAR_STALL_NS / 1e9 + 0.5
     # Revision 1 (as its logs replay): it drives at the spot until its drive stalls.
     old = [(t, n) for t, n in held_short(SearchRevision.SIDES_FIRST, 7.0) if "given up" in n]
     assert old and "no progress driving there" in old[0][1]
     assert old[0][0] >= DRIVE_STALL_NS / 1e9
+
+
+def test_at_the_spot_the_creep_drives_straight_at_the_target_in_view() -> None:
+    # Revision 2: the cup in view a little left of the image's centre, 1.2 m off, what is ahead
+    # 0.6 m off (beyond the stop distance): forward at the creep's speed, turning toward it by
+    # its place in the image; with what is ahead at the stop distance, turning only.
+    grid = map_grid(table_room(), 0.0, 0.0)
+    config = PolicyConfig(target="cup", search_revision=SearchRevision.SIDES_NEAR)
+    for front, linear in ((0.6, CREEP_MPS), (0.4, 0.0)):
+        navigator = Navigator(config)
+        rule = TargetRule(config, navigator)
+        memory = ObjectMemory()
+        for k in range(5):
+            o = centred_at(observe(k / 10, 3.1, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid,
+                                   front=front, depth=1.2), 29.5)
+            navigator.observe(o)
+            memory.remember(o)
+            step = rule.act(o, memory)
+            assert step is not None
+        assert step.velocity.linear == pytest.approx(linear)
+        assert step.velocity.angular > 0  # the cup is left of the centre
 
 
 @pytest.mark.parametrize("on_map", [False, True])
