@@ -60,6 +60,7 @@ UNREACHABLE_PLANS = 3
 SPOT_NEAR_M = 0.5
 NEAR_PROGRESS_M = 0.05
 NEAR_STALL_NS = 1_000_000_000
+PATH_STALL_NS = 4_000_000_000
 # ... and there, with the target in view, it creeps at this speed while the target is within
 # CREEP_AIM_RAD of the image's centre (turns to it first).
 CREEP_MPS = 0.15
@@ -416,6 +417,7 @@ class SpotApproach:
         self._unreachable = 0
         self._creep = _Progress(CREEP_PROGRESS_M)
         self._drive = _Progress(0.2)
+        self._drive_path = _Progress(0.2)  # SIDES_NEAR: along the planned path
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
         self._blocked_since: int | None = None
@@ -457,6 +459,7 @@ class SpotApproach:
         self.spot, self.at_spot, self._unreachable = best, False, 0
         self._creep.reset()
         self._drive.reset()
+        self._drive_path.reset()
         self._near.reset()
         self._blocked_since = None
         if best is not None:
@@ -491,7 +494,7 @@ class SpotApproach:
                     navigator.status = PlanStatus.OK  # counted once per plan
                 if self._unreachable >= UNREACHABLE_PLANS:
                     return self._give_up("no path there")
-                if self._drive.stalled_ns(stamp, distance) > DRIVE_STALL_NS:
+                if self._drive_stalled(stamp, distance):
                     return self._give_up("no progress driving there")
                 return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2,
                                           SPOT_ROOM_M)
@@ -545,6 +548,19 @@ class SpotApproach:
             return Velocity(0.0, turn)
         self._blocked_since = None
         return Velocity(CREEP_MPS, turn)
+
+    def _drive_stalled(self, stamp_ns: int, distance: float) -> bool:
+        """Whether the drive to the spot stopped bringing the robot closer: DRIVE_STALL_NS
+        without 0.2 m closer in a straight line; from SearchRevision.SIDES_NEAR, PATH_STALL_NS
+        without 0.2 m closer in a straight line or along the planned path (a path round a table
+        need not near the spot in a straight line; pressed against what the map does not show,
+        the robot got nowhere for 6 s)."""
+        straight = self._drive.stalled_ns(stamp_ns, distance)
+        if not self._near_counts:
+            return straight > DRIVE_STALL_NS
+        cost = self.navigator.cost
+        along = self._drive_path.stalled_ns(stamp_ns, cost) if math.isfinite(cost) else straight
+        return min(straight, along) > PATH_STALL_NS
 
     def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
         """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for

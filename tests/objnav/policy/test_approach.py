@@ -24,6 +24,7 @@ from objnav.policy.navigation import (
     CREEP_STALL_NS,
     DRIVE_STALL_NS,
     NEAR_STALL_NS,
+    PATH_STALL_NS,
     Navigator,
     TargetRule,
 )
@@ -138,10 +139,12 @@ def centred_at(o: Observation, u: float) -> Observation:
         dataclasses.replace(d, box=(u - 2.0, 21.5, u + 2.0, 25.5)) for d in o.detections))
 
 
-def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, str]]:
-    """The target rule with the robot held 0.33 m short of the spot it chose (east of the
-    table, facing the cup 1.2 m off, what is ahead 0.4 m away: nearer than the stop distance,
-    as the table's corner held the robot on the SLAM map): the notes published, with times."""
+def held_short(revision: SearchRevision, seconds: float, x: float = 3.5,
+               front: float = 0.4) -> list[tuple[float, str]]:
+    """The target rule with the robot held at (``x``, 3.0), by default 0.33 m short of the spot
+    it chose (east of the table, facing the cup 1.2 m off, what is ahead 0.4 m away: nearer
+    than the stop distance, as the table's corner held the robot on the SLAM map): the notes
+    published, with times."""
     grid = map_grid(table_room(), 0.0, 0.0)
     config = PolicyConfig(target="cup", search_revision=revision)
     navigator = Navigator(config)
@@ -149,8 +152,8 @@ def held_short(revision: SearchRevision, seconds: float) -> list[tuple[float, st
     memory = ObjectMemory()
     notes = []
     for k in range(round(seconds * 10)):
-        o = centred_at(observe(k / 10, 3.5, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid,
-                               front=0.4, depth=1.2), 31.5)
+        o = centred_at(observe(k / 10, x, 3.0, math.pi, [("cup", 7, TARGET)], grid=grid,
+                               front=front, depth=x - TARGET[0]), 31.5)
         navigator.observe(o)
         memory.remember(o)
         step = rule.act(o, memory)
@@ -172,6 +175,17 @@ def test_a_spot_the_robot_cannot_get_nearer_to_counts_as_reached() -> None:
     old = [(t, n) for t, n in held_short(SearchRevision.SIDES_FIRST, 7.0) if "given up" in n]
     assert old and "no progress driving there" in old[0][1]
     assert old[0][0] >= DRIVE_STALL_NS / 1e9
+
+
+def test_a_drive_to_the_spot_that_gets_nowhere_is_given_up_sooner_from_revision_2() -> None:
+    # 1.2 m from the spot, commanded forward and not moving (pressed against what the map does
+    # not show): neither nearer in a straight line nor along the plan.
+    for revision, stall_ns in ((SearchRevision.SIDES_FIRST, DRIVE_STALL_NS),
+                               (SearchRevision.SIDES_NEAR, PATH_STALL_NS)):
+        notes = held_short(revision, 7.0, x=4.4, front=math.inf)
+        given_up = [(t, n) for t, n in notes if "given up" in n]
+        assert given_up and "no progress driving there" in given_up[0][1], notes
+        assert stall_ns / 1e9 <= given_up[0][0] <= stall_ns / 1e9 + 0.5, notes
 
 
 def test_at_the_spot_the_creep_drives_straight_at_the_target_in_view() -> None:
@@ -212,3 +226,18 @@ def test_a_robot_that_sees_the_cup_reaches_it_from_the_side_it_chose(tmp_path: P
         reasons = [c.decision_from_msg(m.message).reason
                    for m in reader.messages(topics=[Topic.DECISION])]
     assert any("approach side:" in r for r in reasons), reasons
+
+
+def test_on_the_slam_map_the_kitchenette_cup_is_reached_as_soon_as_revision_0_reaches_it(
+        tmp_path: Path) -> None:
+    # Revision 1 gave up the spots it drove to here (one 0.3 m off, beside the table, that the
+    # robot could get no nearer to; 28.8 s); revision 0 reaches the cup in 12 s.
+    scene = write(tmp_path, KITCHENETTE)
+    log = tmp_path / "episode.mcap"
+    with LogWriter(log) as writer:
+        result = run_episode(EpisodeConfig(
+            scene=str(scene), strategy=Strategy.SEMANTIC, target="cup", seed=2,
+            max_time_s=20.0, min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
+            policy_on_map=True, search_revision=SearchRevision.SIDES_NEAR), writer)
+    assert result.outcome is Outcome.SUCCESS, result.summary_line()
+    assert result.time_s <= 13.0, result.summary_line()
