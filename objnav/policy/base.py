@@ -51,18 +51,21 @@ class SearchRevision(IntEnum):
     # progress; the decision node's bookkeeping without wasted turns and detours; frontier
     # search's last resort the nearest frontier, its weights tuned.
     SIDES_FIRST = 1
-    # SIDES_FIRST, but a spot the robot cannot get nearer to (what is ahead closer than the stop
-    # distance, the spot beside it) counts as reached once within SPOT_NEAR_M: on the SLAM map
-    # a spot 0.3 m off beside the table was turned at for 6 s and given up.
+    # SIDES_FIRST with the last metre mended for the SLAM map (objnav.policy.navigation): a
+    # spot the robot cannot get nearer to (what is ahead at the stop distance) counts as reached
+    # within SPOT_NEAR_M, where revision 1 turned at one 0.3 m off for 6 s and gave it up; there
+    # the target in view is crept at straight by its bearing in the image; a drive to a spot
+    # ends after PATH_STALL_NS without progress in a straight line or along the path.
     SIDES_NEAR = 2
 
 
 LATEST_SEARCH = SearchRevision.SIDES_NEAR
-# What a new recording runs unless told (--set search_revision=1): SIDES_FIRST is measured
-# no better than ORIGINAL on the few episodes the protocol could afford, and on the SLAM map it
-# gave up approach spots it was driving to (a kitchenette cup, 0.6 m away, not reached in 25 s
-# that ORIGINAL reaches in 12 s), so it stays opt-in until the protocol says otherwise.
-DEFAULT_SEARCH = SearchRevision.ORIGINAL
+# What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
+# on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
+# not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
+# the map (apartment, one trial per target; the kitchenette, three), was as good or better in
+# every episode (README, "Search strategies and the paper's Table 2").
+DEFAULT_SEARCH = SearchRevision.SIDES_NEAR
 
 
 @dataclass
