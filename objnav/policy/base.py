@@ -63,8 +63,9 @@ LATEST_SEARCH = SearchRevision.SIDES_NEAR
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
-# the map (apartment, one trial per target; the kitchenette, three), was as good or better in
-# every episode (README, "Search strategies and the paper's Table 2").
+# the map (apartment, one trial per target; the kitchenette, three), took no episode more than
+# 0.2 s longer and reached one revision 0 did not (README, "Search strategies and the paper's
+# Table 2").
 DEFAULT_SEARCH = SearchRevision.SIDES_NEAR
 
 
