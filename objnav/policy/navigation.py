@@ -19,6 +19,7 @@ from objnav.policy.base import (
     PolicyConfig,
     SearchRevision,
     approach,
+    bearing_of,
     best_of_class,
     steer,
 )
@@ -54,6 +55,16 @@ CREEP_PROGRESS_M = 0.05
 CREEP_STALL_NS = 3_000_000_000
 DRIVE_STALL_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
+# SearchRevision.SIDES_NEAR: within this of the spot and NEAR_STALL_NS without NEAR_PROGRESS_M
+# nearer (the way ahead blocked at the stop distance), the robot is as near as it gets: there.
+SPOT_NEAR_M = 0.5
+NEAR_PROGRESS_M = 0.05
+NEAR_STALL_NS = 1_000_000_000
+PATH_STALL_NS = 4_000_000_000
+# ... and there, with the target in view, it creeps at this speed while the target is within
+# CREEP_AIM_RAD of the image's centre (turns to it first).
+CREEP_MPS = 0.15
+CREEP_AIM_RAD = 0.15
 # On the way to the spot a heading is driven with this much free depth (steer's rule for a goal
 # this far): the path winds between furniture there, and asking for the full metre of free
 # depth held the robot turning on the spot beside a table.
@@ -406,6 +417,10 @@ class SpotApproach:
         self._unreachable = 0
         self._creep = _Progress(CREEP_PROGRESS_M)
         self._drive = _Progress(0.2)
+        self._drive_path = _Progress(0.2)  # SIDES_NEAR: along the planned path
+        self._near = _Progress(NEAR_PROGRESS_M)
+        self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
+        self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
 
@@ -444,6 +459,9 @@ class SpotApproach:
         self.spot, self.at_spot, self._unreachable = best, False, 0
         self._creep.reset()
         self._drive.reset()
+        self._drive_path.reset()
+        self._near.reset()
+        self._blocked_since = None
         if best is not None:
             self._notes.append(f"approach side: {best.x:.2f}, {best.y:.2f} "
                                f"({best.cost:.1f} m, sees the target)")
@@ -469,20 +487,22 @@ class SpotApproach:
             return self._without_spot(observation, seen, target)
         if not self.at_spot:
             distance = distance_to(observation, spot.x, spot.y)
-            if distance >= SPOT_REACHED_M:
+            if distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance):
                 navigator = self.navigator
                 if navigator.status is PlanStatus.UNREACHABLE:
                     self._unreachable += 1
                     navigator.status = PlanStatus.OK  # counted once per plan
                 if self._unreachable >= UNREACHABLE_PLANS:
                     return self._give_up("no path there")
-                if self._drive.stalled_ns(stamp, distance) > DRIVE_STALL_NS:
+                if self._drive_stalled(stamp, distance):
                     return self._give_up("no progress driving there")
                 return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2,
                                           SPOT_ROOM_M)
             self.at_spot, self._facing_since = True, None
             self._creep.reset()
         # There: turn to the target, then creep at it by sight while that brings it closer.
+        if self._near_counts and seen is not None:
+            return self._creep_at(observation, seen, target, stamp)
         bearing = bearing_to(observation, *target)
         if abs(bearing) > FACING_RAD or seen is None:
             self._creep.reset()
@@ -498,6 +518,57 @@ class SpotApproach:
         if self._creep.stalled_ns(stamp, depth) > CREEP_STALL_NS:
             return self._give_up("no progress creeping at it")
         return approach(seen, observation, config)
+
+    def _creep_at(self, observation: Observation, seen: Detection, target: tuple[float, float],
+                  stamp_ns: int) -> Velocity:
+        """SearchRevision.SIDES_NEAR, at the spot with the target in view: straight at it by
+        its bearing in the image, forward while what is ahead is beyond the stop distance; given
+        up when that stops bringing it closer. (Revision 1 turned by the remembered position and
+        steered round what was ahead: a table's edge 0.6 m off sent it to the free edge of the
+        view and back, 10 s at one spot.)"""
+        config = self.config
+        self._facing_since = None
+        depth = seen.position[2] if seen.position is not None else distance_to(observation, *target)
+        if self._creep.stalled_ns(stamp_ns, depth) > CREEP_STALL_NS:
+            return self._give_up("no progress creeping at it")
+        assert observation.intrinsics is not None  # a detection came with a camera frame
+        bearing = bearing_of(seen, observation.intrinsics)
+        turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
+        if abs(bearing) > CREEP_AIM_RAD:
+            return Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing))
+        if depth <= config.stop_distance_m:
+            return Velocity(0.0, turn)
+        if observation.front_clearance_m <= config.stop_distance_m:
+            # Aimed at it and held at the stop distance short of it: no creep will get closer.
+            if self._blocked_since is None:
+                self._blocked_since = stamp_ns
+            if (depth > config.arrive_distance_m
+                    and stamp_ns - self._blocked_since > NEAR_STALL_NS):
+                return self._give_up("the way to it is blocked")
+            return Velocity(0.0, turn)
+        self._blocked_since = None
+        return Velocity(CREEP_MPS, turn)
+
+    def _drive_stalled(self, stamp_ns: int, distance: float) -> bool:
+        """Whether the drive to the spot stopped bringing the robot closer: DRIVE_STALL_NS
+        without 0.2 m closer in a straight line; from SearchRevision.SIDES_NEAR, PATH_STALL_NS
+        without 0.2 m closer in a straight line or along the planned path (a path round a table
+        need not near the spot in a straight line; pressed against what the map does not show,
+        the robot got nowhere for 6 s)."""
+        straight = self._drive.stalled_ns(stamp_ns, distance)
+        if not self._near_counts:
+            return straight > DRIVE_STALL_NS
+        cost = self.navigator.cost
+        along = self._drive_path.stalled_ns(stamp_ns, cost) if math.isfinite(cost) else straight
+        return min(straight, along) > PATH_STALL_NS
+
+    def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
+        """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for
+        NEAR_STALL_NS (what is ahead holds the robot at the stop distance)."""
+        if not self._near_counts or distance >= SPOT_NEAR_M:
+            self._near.reset()
+            return False
+        return self._near.stalled_ns(stamp_ns, distance) > NEAR_STALL_NS
 
     def _without_spot(self, observation: Observation, seen: Detection | None,
                       target: tuple[float, float]) -> Velocity:
