@@ -30,7 +30,7 @@ from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
-from objnav.slam import SlamConfig
+from objnav.slam import LATEST_SLAM, SlamConfig, SlamRevision
 from objnav.world.camera import CameraConfig
 from objnav.world.errors import EpisodeError
 from objnav.world.reachability import free_space, rasterise
@@ -76,6 +76,8 @@ class EpisodeConfig:
     # The map's grid without the stray blocks that octree cubes just outside a redraw window
     # painted (MappingConfig.exact_redraw); off for logs recorded before it.
     exact_map_redraw: bool = True
+    # The SLAM's settings (objnav.slam.SlamRevision): new recordings the latest.
+    slam_revision: SlamRevision = LATEST_SLAM
 
     def __post_init__(self) -> None:
         if not 0 <= self.seed < 2**32:
@@ -112,6 +114,8 @@ class EpisodeConfig:
             # Nor did their policy use the SLAM pose and the map.
             values.setdefault("policy_on_map", False)
             values.setdefault("exact_map_redraw", False)
+            values["slam_revision"] = SlamRevision(
+                values.get("slam_revision", SlamRevision.ORIGINAL))
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
                        robot=robot, oracle=oracle)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -192,8 +196,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
             np.random.default_rng(policy_seed))
     except PolicyError as err:
         raise EpisodeError(f"strategy {config.strategy.value}: {err}") from None
-    slam = (SlamConfig(camera_height_m=config.camera.height_m,
-                       camera_pitch_rad=config.camera.pitch_rad)
+    slam = (SlamConfig.simulated(config.slam_revision, camera_height_m=config.camera.height_m,
+                                 camera_pitch_rad=config.camera.pitch_rad)
             if config.localisation is Localisation.SLAM else None)
     # The simulated robot maps its lost frames' keyframes on the wheel odometry, as it always
     # has (so logs recorded before the setting existed replay identical).

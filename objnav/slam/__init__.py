@@ -3,12 +3,15 @@ and fallback."""
 
 from objnav.slam.errors import SlamError
 from objnav.slam.odometry import (
+    LATEST_SLAM,
     Keyframe,
     Prior,
     RgbdOdometry,
     SlamConfig,
+    SlamRevision,
     TrackingStatus,
     TrackResult,
 )
 
-__all__ = ["Keyframe", "Prior", "RgbdOdometry", "SlamConfig", "SlamError", "TrackResult", "TrackingStatus"]
+__all__ = ["LATEST_SLAM", "Keyframe", "Prior", "RgbdOdometry", "SlamConfig", "SlamError", "SlamRevision",
+           "TrackResult", "TrackingStatus"]

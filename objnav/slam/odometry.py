@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import Enum, IntEnum
 from typing import Any
 
 import cv2
@@ -57,6 +57,26 @@ class Prior(Enum):
     ODOMETRY = "odometry"  # the wheel odometry's motion since the last frame
     MOTION_MODEL = "motion model"  # the last fixes' velocity, kept constant
     NONE = "none"  # nothing known: the last pose
+
+
+class SlamRevision(IntEnum):
+    """The simulated robot's SLAM settings (``SlamConfig.simulated``), by revision: a sim log
+    records the one it ran with (its configuration lacking it: ORIGINAL), so that it replays as
+    it was."""
+
+    ORIGINAL = 0
+    # Gauss-Newton refinement on the reprojection and the frame's depth: over a 60 degree view
+    # the reprojection alone leaves the distance along the view loose (1-3 % of each step,
+    # chained keyframe to keyframe), the depth pins it. A keyframe every 10 degrees of turn,
+    # not 20: turning in place at full speed (15 degrees a frame), the frame after the last
+    # one within 20 degrees was up to 35 degrees from its keyframe, too few true matches were
+    # left, and the lost frames took the odometry's turn scale error into the heading. Fixes
+    # up to 0.2 m and 0.2 rad from the odometry's prediction are taken, not counted lost:
+    # back at older keyframes, a drift of over 0.1 m is corrected instead of kept.
+    DEPTH_REFINED = 1
+
+
+LATEST_SLAM = SlamRevision.DEPTH_REFINED
 
 
 @dataclass(frozen=True)
@@ -148,6 +168,16 @@ class SlamConfig:
             keyframe_min_inliers=0, min_inliers=15, local_map_keyframes=1, revisit_keyframes=0,
             ground_plane=False, camera_height_m=0.0, camera_pitch_rad=0.0, refine_iterations=5,
             motion_prior_acceleration_m_s2=1.25)
+        values.update(changes)
+        return cls(**values)
+
+    @classmethod
+    def simulated(cls, revision: SlamRevision = LATEST_SLAM, **changes: Any) -> SlamConfig:
+        """The simulated robot's SLAM as of ``revision`` (see SlamRevision)."""
+        values: dict[str, Any] = {}
+        if revision >= SlamRevision.DEPTH_REFINED:
+            values.update(refine_iterations=5, keyframe_angle_rad=math.radians(10.0),
+                          max_jump_m=0.2, max_jump_rad=0.2)
         values.update(changes)
         return cls(**values)
 
