@@ -72,7 +72,9 @@ class SlamRevision(IntEnum):
     # one within 20 degrees was up to 35 degrees from its keyframe, too few true matches were
     # left, and the lost frames took the odometry's turn scale error into the heading. Fixes
     # up to 0.2 m and 0.2 rad from the odometry's prediction are taken, not counted lost:
-    # back at older keyframes, a drift of over 0.1 m is corrected instead of kept.
+    # back at older keyframes, a drift of over 0.1 m is corrected instead of kept. The refined
+    # fixes weigh about twice as much against the odometry (fix noise 0.08 m and 0.05 rad at
+    # one inlier, not 0.15 and 0.1).
     DEPTH_REFINED = 1
 
 
@@ -177,7 +179,7 @@ class SlamConfig:
         values: dict[str, Any] = {}
         if revision >= SlamRevision.DEPTH_REFINED:
             values.update(refine_iterations=5, keyframe_angle_rad=math.radians(10.0),
-                          max_jump_m=0.2, max_jump_rad=0.2)
+                          max_jump_m=0.2, max_jump_rad=0.2, fix_noise_m=0.08, fix_noise_rad=0.05)
         values.update(changes)
         return cls(**values)
 

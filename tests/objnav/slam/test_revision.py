@@ -61,6 +61,8 @@ def test_the_latest_slam_holds_the_pose_through_a_turn_in_place_and_a_drive() ->
         position = math.sqrt(float(np.mean([o[0, 3] ** 2 + o[1, 3] ** 2 for o in offsets])))
         heading = max(abs(yaw_of(o)) for o in offsets)
         errors[revision] = (position, heading)
+    # Measured: revision 0 2.2 cm and 1.6 degrees, revision 1 1.0 cm and 0.23 degrees.
     position, heading = errors[LATEST_SLAM]
-    assert position < 0.03 and heading < math.radians(1.0)
-    assert heading < errors[SlamRevision.ORIGINAL][1] - math.radians(0.5)
+    assert position < 0.015 and heading < math.radians(0.5)
+    old_position, old_heading = errors[SlamRevision.ORIGINAL]
+    assert position < 0.7 * old_position and heading < old_heading - math.radians(1.0)
