@@ -20,8 +20,10 @@ def _coerce(current: Any, text: str, key: str) -> Any:
             return False
         raise ReplayError(f"--set {key}={text}: expected true or false")
     if isinstance(current, Enum):
+        enum = type(current)
         try:
-            return type(current)(text)
+            # An enum of numbers (a revision) is set by its number, as config.json holds it.
+            return enum(int(text)) if isinstance(current, int) else enum(text)
         except ValueError:
             raise ReplayError(f"--set {key}={text}: not one of "
                               f"{', '.join(str(e.value) for e in type(current))}") from None
