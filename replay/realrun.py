@@ -48,7 +48,7 @@ from objnav.perception.detector import CameraFrame
 from objnav.policy import USES_MODEL, PolicyConfig, Strategy, make_policy
 from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 from objnav.semantic.model import SemanticModel
-from objnav.slam import SlamConfig
+from objnav.slam import LATEST_SLAM, SlamConfig, SlamRevision
 from replay.errors import ReplayError
 from replay.modes import DetectionSource
 from replay.reader import LogMessage, LogReader
@@ -121,6 +121,8 @@ class RealRunConfig:
     # the SLAM predicts with its own motion model.
     odometry: bool = True
     slam_profile: SlamProfile = SlamProfile.REAL_SENSOR
+    # The sim profile's SLAM revision (objnav.slam.SlamRevision), as the sim's recordings run it.
+    slam_revision: SlamRevision = LATEST_SLAM
     # --set slam.KEY=VALUE and mapping.KEY=VALUE, applied in order on the profile's settings.
     node_settings: tuple[tuple[str, str], ...] = ()
     # The camera mount in full (base_T_camera, row-major 4x4) when it came from TF; the
@@ -161,6 +163,9 @@ class RealRunConfig:
             values["mount"] = MountSource(values.get("mount", MountSource.IDENTITY.value))
             values["slam_profile"] = SlamProfile(values.get("slam_profile",
                                                             SlamProfile.SIM.value))
+            # Brains replayed before the SLAM revisions ran the original sim SLAM.
+            values["slam_revision"] = SlamRevision(
+                values.get("slam_revision", SlamRevision.ORIGINAL))
             values["node_settings"] = tuple((str(k), str(v))
                                             for k, v in values.get("node_settings", ()))
             values["mount_matrix"] = tuple(float(v) for v in values.get("mount_matrix", ()))
@@ -389,8 +394,9 @@ def node_configs(config: RealRunConfig) -> tuple[SlamConfig, MappingConfig | Non
     from replay.settings import apply_setting
 
     if config.slam_profile is SlamProfile.SIM:
-        slam = SlamConfig(ground_plane=config.ground_plane, camera_height_m=config.camera_height_m,
-                          camera_pitch_rad=config.camera_pitch_rad, undistort=False)
+        slam = SlamConfig.simulated(config.slam_revision, ground_plane=config.ground_plane,
+                                    camera_height_m=config.camera_height_m,
+                                    camera_pitch_rad=config.camera_pitch_rad, undistort=False)
         mapping = MappingConfig(robot_radius_m=config.robot_radius_m, lost_keyframes=True)
     else:
         slam = SlamConfig.real_sensor(ground_plane=config.ground_plane,

@@ -15,7 +15,7 @@ from objnav.cli.main import main
 from objnav.messages import Topic, deserialize, serialize
 from objnav.messages import convert as c
 from objnav.policy import Strategy
-from objnav.slam import SlamConfig
+from objnav.slam import LATEST_SLAM, SlamConfig, SlamRevision
 from objnav.slam.geometry import camera_in_base
 from replay.changes import Changes
 from replay.engine import Snapshots, replay_log
@@ -271,10 +271,11 @@ def test_a_replayed_run_without_a_profile_rebuilds_the_sim_settings() -> None:
     old = RealRunConfig(target="cup", ground_plane=True, camera_height_m=HEIGHT_M,
                         camera_pitch_rad=PITCH_RAD)
     values = json.loads(old.to_json())
-    for name in ("slam_profile", "node_settings", "mount_matrix"):
+    for name in ("slam_profile", "node_settings", "mount_matrix", "slam_revision"):
         del values[name]  # as realrun.json was written before these existed
     config = RealRunConfig.from_json(json.dumps(values), "old")
     assert config.slam_profile is SlamProfile.SIM
+    assert config.slam_revision is SlamRevision.ORIGINAL and old.slam_revision is LATEST_SLAM
     slam, mapping = node_configs(config)
     assert slam == SlamConfig(ground_plane=True, camera_height_m=HEIGHT_M,
                               camera_pitch_rad=PITCH_RAD, undistort=False)
