@@ -26,7 +26,7 @@ def _coerce(current: Any, text: str, key: str) -> Any:
             return enum(int(text)) if isinstance(current, int) else enum(text)
         except ValueError:
             raise ReplayError(f"--set {key}={text}: not one of "
-                              f"{', '.join(str(e.value) for e in type(current))}") from None
+                              f"{', '.join(str(e.value) for e in enum)}") from None
     for kind in (int, float):
         if isinstance(current, kind):
             try:

@@ -30,7 +30,7 @@ from objnav.policy.navigation import (
 )
 from objnav.world.camera import CameraConfig
 from recorders.logwriter import LogWriter
-from recorders.sim.episode import Outcome, run_episode
+from recorders.sim.episode import EpisodeResult, Outcome, run_episode
 from replay.reader import LogReader
 from tests.objnav.policy.observations import map_grid, observe, room
 from tests.recorders.sim.scenes import KITCHENETTE, write
@@ -209,18 +209,26 @@ def test_at_the_spot_the_creep_drives_straight_at_the_target_in_view() -> None:
         assert step.velocity.angular > 0  # the cup is left of the centre
 
 
+def _kitchenette_cup(tmp_path: Path, strategy: Strategy, max_time_s: float, on_map: bool,
+                     revision: SearchRevision) -> tuple[EpisodeResult, Path]:
+    """The kitchenette's cup from seed 2's start (1.5 m or more away), at 128x96."""
+    scene = write(tmp_path, KITCHENETTE)
+    log = tmp_path / "episode.mcap"
+    with LogWriter(log) as writer:
+        result = run_episode(EpisodeConfig(
+            scene=str(scene), strategy=strategy, target="cup", seed=2, max_time_s=max_time_s,
+            min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
+            policy_on_map=on_map, search_revision=revision), writer)
+    return result, log
+
+
 @pytest.mark.parametrize("on_map", [False, True])
 def test_a_robot_that_sees_the_cup_reaches_it_from_the_side_it_chose(tmp_path: Path,
                                                                      on_map: bool) -> None:
     # The cup at the table's west end, a chair at its south side; on the odometry's grid grown
     # from depth and on the SLAM map alike.
-    scene = write(tmp_path, KITCHENETTE)
-    log = tmp_path / "episode.mcap"
-    with LogWriter(log) as writer:
-        result = run_episode(EpisodeConfig(
-            scene=str(scene), strategy=Strategy.SEMANTIC_FRONTIER, target="cup", seed=2,
-            max_time_s=60.0, min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
-            policy_on_map=on_map, search_revision=SearchRevision.SIDES_FIRST), writer)
+    result, log = _kitchenette_cup(tmp_path, Strategy.SEMANTIC_FRONTIER, 60.0, on_map,
+                                   SearchRevision.SIDES_FIRST)
     assert result.outcome is Outcome.SUCCESS, result.summary_line()
     with LogReader(log) as reader:
         reasons = [c.decision_from_msg(m.message).reason
@@ -232,12 +240,6 @@ def test_on_the_slam_map_the_kitchenette_cup_is_reached_as_soon_as_revision_0_re
         tmp_path: Path) -> None:
     # Revision 1 gave up the spots it drove to here (one 0.3 m off, beside the table, that the
     # robot could get no nearer to; 28.8 s); revision 0 reaches the cup in 12 s.
-    scene = write(tmp_path, KITCHENETTE)
-    log = tmp_path / "episode.mcap"
-    with LogWriter(log) as writer:
-        result = run_episode(EpisodeConfig(
-            scene=str(scene), strategy=Strategy.SEMANTIC, target="cup", seed=2,
-            max_time_s=20.0, min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
-            policy_on_map=True, search_revision=SearchRevision.SIDES_NEAR), writer)
+    result, _ = _kitchenette_cup(tmp_path, Strategy.SEMANTIC, 20.0, True, SearchRevision.SIDES_NEAR)
     assert result.outcome is Outcome.SUCCESS, result.summary_line()
     assert result.time_s <= 13.0, result.summary_line()
