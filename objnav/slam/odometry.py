@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
+from functools import cached_property
 from typing import Any
 
 import cv2
@@ -42,6 +43,7 @@ from objnav.slam.geometry import (
     transform_points,
     yaw_of,
 )
+from objnav.slam.matching import Packed, nearest_two, pack
 
 
 class TrackingStatus(Enum):
@@ -212,6 +214,11 @@ class Keyframe:
     points: npt.NDArray[np.float64]  # (M, 3) map-frame points of its keypoints
     descriptors: npt.NDArray[np.uint8]  # (M, 32) ORB descriptors of those points
 
+    @cached_property
+    def packed(self) -> Packed:
+        """The descriptors as the matcher's train side, packed once for every frame after."""
+        return pack(self.descriptors)
+
 
 @dataclass(frozen=True)
 class TrackResult:
@@ -290,6 +297,9 @@ class RgbdOdometry:
         self._orb_area = 0
         self._state = _State()
         self._inverses: dict[int, Matrix] = {}  # camera_T_map of the keyframes, by index
+        # The keyframes' camera centres in the map, row i the i-th of state.keyframes (rows past
+        # their count are spare room, grown by doubling).
+        self._centres = np.zeros((0, 3))
 
     @property
     def keyframes(self) -> tuple[Keyframe, ...]:
@@ -515,8 +525,15 @@ class RgbdOdometry:
         if config.revisit_keyframes == 0:
             return list(recent)
         camera = predicted @ self._camera_in_base
+        older = keyframes[:-config.local_map_keyframes]
+        # The offset's translation is the distance between the camera centres (a rotation keeps
+        # lengths): only keyframes whose centre is that near, with a margin for rounding, can
+        # pass the exact test below, which then decides as it did over all of them.
+        centres = self._centres[:len(older)]
+        reach = config.revisit_distance_m * 1.01 + 1e-6
+        close = np.flatnonzero(np.sum((centres - camera[:3, 3]) ** 2, axis=1) < reach * reach)
         nearby = []
-        for keyframe in keyframes[:-config.local_map_keyframes]:
+        for keyframe in (older[i] for i in close):
             inverse = self._inverses.get(keyframe.index)
             if inverse is None:  # each older keyframe is looked at on every frame
                 inverse = self._inverses[keyframe.index] = invert(keyframe.camera_pose)
@@ -527,6 +544,13 @@ class RgbdOdometry:
                 nearby.append((distance + angle, keyframe.index, keyframe))
         nearby.sort(key=lambda item: (item[0], item[1]))
         return [k for _, _, k in nearby[:config.revisit_keyframes]] + list(recent)
+
+    def _add_centre(self, row: int, centre: npt.NDArray[np.float64]) -> None:
+        if row >= len(self._centres):
+            grown = np.zeros((max(16, 2 * len(self._centres)), 3))
+            grown[:len(self._centres)] = self._centres
+            self._centres = grown
+        self._centres[row] = centre
 
     def _correspondences(self, keypoints: tuple[cv2.KeyPoint, ...],
                          pixels: npt.NDArray[np.float64] | None,
@@ -539,19 +563,19 @@ class RgbdOdometry:
         best = np.full(count, np.inf)
         points = np.zeros((count, 3))
         sources = np.zeros(count, dtype=np.intp)
+        query = pack(descriptors)
         for keyframe in self._local_map(predicted):
             if len(keyframe.descriptors) < 2:
                 continue
             # The two nearest train descriptors of each query, as BFMatcher.knnMatch(k=2) finds
-            # them (it runs this very function; equal distances keep the lower index first).
-            distance, nearest = cv2.batchDistance(descriptors, keyframe.descriptors, cv2.CV_32S,
-                                                  normType=cv2.NORM_HAMMING, K=2)
-            first, second = distance[:, 0].astype(np.float64), distance[:, 1].astype(np.float64)
+            # them (equal distances keep the lower index first).
+            two = nearest_two(query, keyframe.packed)
+            first, second = two.first.astype(np.float64), two.second.astype(np.float64)
             passes = (first <= config.max_hamming) & (first < config.ratio_test * second)
             # Another keyframe's match replaces an earlier one only when strictly closer.
             better = passes & (first < best)
             best[better] = first[better]
-            points[better] = keyframe.points[nearest[better, 0]]
+            points[better] = keyframe.points[two.nearest[better]]
             sources[better] = keyframe.index
         order = np.flatnonzero(np.isfinite(best))
         if order.size == 0:
@@ -578,6 +602,7 @@ class RgbdOdometry:
                                            depth_mm, intrinsics)
             if keyframe is not None:
                 state.keyframes.append(keyframe)
+                self._add_centre(len(state.keyframes) - 1, keyframe.camera_pose[:3, 3])
                 state.lost_frames = 0
                 if self.config.revisit_keyframes == 0:  # nothing older is ever matched again
                     del state.keyframes[:-self.config.local_map_keyframes]
