@@ -381,7 +381,7 @@ class RgbdOdometry:
         are (no distortion)."""
         if not keypoints or not intrinsics.distortion or not self.config.undistort:
             return None
-        raw = np.array([k.pt for k in keypoints], dtype=np.float64)
+        raw = _positions(keypoints)
         camera = np.asarray(intrinsics.matrix, dtype=np.float64)
         return np.asarray(cv2.undistortPoints(raw.reshape(-1, 1, 2), camera,
                                               np.array(intrinsics.distortion), P=camera),
@@ -473,7 +473,7 @@ class RgbdOdometry:
         camera_from_map[:3, 3] = np.asarray(refined[1]).reshape(3)
         if config.refine_iterations > 0:
             depth, usable = self._keypoint_depths(
-                np.array([keypoints[i].pt for i in found.query], dtype=np.float64).reshape(-1, 2),
+                _positions(keypoints)[found.query],
                 depth_mm)
             sigma = np.array([_OCTAVE_SCALE ** max(0, keypoints[i].octave & 0xFF)
                               for i in found.query], dtype=np.float64)
@@ -581,8 +581,7 @@ class RgbdOdometry:
         if order.size == 0:
             return _Matches(np.zeros((0, 3)), np.zeros((0, 2)), np.zeros(0, np.intp),
                             np.zeros(0, np.intp))
-        image_points = (np.array([keypoints[i].pt for i in order], dtype=np.float64)
-                        if pixels is None else pixels[order])
+        image_points = _positions(keypoints)[order] if pixels is None else pixels[order]
         return _Matches(np.ascontiguousarray(points[order]), image_points,
                         order.astype(np.intp), sources[order])
 
@@ -626,7 +625,7 @@ class RgbdOdometry:
                        intrinsics: Intrinsics) -> Keyframe | None:
         if descriptors is None or not keypoints:
             return None
-        pixels = np.array([k.pt for k in keypoints], dtype=np.float64)
+        pixels = _positions(keypoints)
         depth, usable = self._keypoint_depths(pixels, depth_mm)
         index = self._state.keyframes[-1].index + 1 if self._state.keyframes else 0
         if not np.any(usable):
@@ -679,6 +678,13 @@ _OCTAVE_SCALE = 1.2  # ORB's pyramid scale: a keypoint's position is good to thi
 # Huber thresholds of the whitened residual (chi-square 95 % at 2 and 3 degrees of freedom).
 _HUBER_PIXEL = math.sqrt(5.991)
 _HUBER_PIXEL_DEPTH = math.sqrt(7.815)
+
+
+def _positions(keypoints: tuple[cv2.KeyPoint, ...]) -> npt.NDArray[np.float64]:
+    """(N, 2) keypoint positions: cv2's float32 coordinates, as each KeyPoint.pt gives them."""
+    if not keypoints:
+        return np.zeros((0, 2))
+    return np.asarray(cv2.KeyPoint.convert(keypoints), dtype=np.float64).reshape(-1, 2)
 
 
 def _velocity(before: Matrix, after: Matrix, elapsed_ns: int
