@@ -35,7 +35,7 @@ from objnav.policy.exploration import (
     known_window,
     travel_field,
 )
-from objnav.policy.memory import ObjectMemory, Remembered
+from objnav.policy.memory import GivenUp, ObjectMemory, Remembered
 from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule, distance_to, wrap
 from objnav.policy.random_search import RandomSearch
 
@@ -75,6 +75,8 @@ class FrontierWeights:
     # A goal given up (reached and still a frontier, unreachable, no progress) rules out
     # frontiers within this distance of it.
     given_up_m: float = 0.8
+    # SearchRevision.GIVEN_UP_KEPT: this many goals given up near a place rule it out for good.
+    given_up_for_good: int = 2
 
 
 class _Kind(Enum):
@@ -116,7 +118,11 @@ class SemanticFrontierSearch:
         self._goal: _Goal | None = None
         self._evaluated_at: int | None = None
         self._progress: tuple[int, float] | None = None
-        self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
+        self._given_up = GivenUp(
+            self.weights.given_up_m, GIVEN_UP_NS,
+            self.weights.given_up_for_good
+            if config.search_revision >= SearchRevision.GIVEN_UP_KEPT else 0)
+        self._travel: TravelField | None = None  # the latest candidates' travel field
         self._unreachable = 0
         self._here = (0.0, 0.0)
         self._decisions = DecisionCount()
@@ -146,9 +152,9 @@ class SemanticFrontierSearch:
         return [(m, r) for m, r in related if r >= self.weights.min_relatedness]
 
     def _ruled_out(self, stamp_ns: int, x: float, y: float) -> bool:
-        """Near a goal given up lately (the map changes: a door may turn out open after all)."""
-        return any(math.hypot(x - gx, y - gy) < self.weights.given_up_m
-                   for when, gx, gy in self._given_up if stamp_ns - when < GIVEN_UP_NS)
+        """Near a goal given up lately (the map changes: a door may turn out open after all),
+        or (SearchRevision.GIVEN_UP_KEPT) given up there given_up_for_good times."""
+        return self._given_up.ruled_out(stamp_ns, x, y)
 
     def candidates(self, observation: Observation,
                    grid: FrontierGrid) -> list[tuple[float, _Goal, Candidate]]:
@@ -161,6 +167,7 @@ class SemanticFrontierSearch:
             return []
         travel = travel_field(grid, (ox, oy), window, self.config.robot_radius_m + 0.05,
                               CLEARANCE_M)
+        self._travel = travel
         related = self._related_objects()
         self._rooms_near = {}
         scored: list[tuple[float, _Goal, Candidate]] = []
@@ -298,22 +305,35 @@ class SemanticFrontierSearch:
     def _last_resort(self, observation: Observation, grid: FrontierGrid) -> Decision | None:
         """No candidate left (the frontiers given up, too small, off the map's reach): the
         nearest frontier of any size, as the crow flies, those not given up lately first and
-        never the one given up last (SearchRevision.SIDES_FIRST; before it, random moves)."""
+        never the one given up last (SearchRevision.SIDES_FIRST; before it, random moves).
+        SearchRevision.GIVEN_UP_KEPT: those given up fewest times first, and the nearest by
+        travel on the map where it reaches them (else at twice the straight distance)."""
         window = known_window(grid)
         frontiers = find_frontiers(grid, 1, window) if window is not None else []
         ox, oy = observation.odom.pose.position[:2]
-        last = self._given_up[-1][1:] if self._given_up else None
+        places = self._given_up.places
+        last = places[-1][1:] if places else None
+        kept = self.config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         options = [(self._ruled_out(observation.stamp_ns, *f.goal),
-                    math.hypot(f.goal[0] - ox, f.goal[1] - oy), f.goal) for f in frontiers
+                    self._given_up.times(*f.goal) if kept else 0,
+                    self._last_resort_distance(f, ox, oy) if kept
+                    else math.hypot(f.goal[0] - ox, f.goal[1] - oy), f.goal) for f in frontiers
                    if last is None or math.dist(f.goal, last) >= self.weights.given_up_m]
         if not options:
             return None
-        _, distance, (gx, gy) = min(options)
+        _, _, distance, (gx, gy) = min(options)
         self._goal = _Goal(_Kind.FRONTIER, gx, gy, 0.0, LAST_RESORT, blind=True)
         self._phase, self._progress, self._unreachable = _Phase.GO, None, 0
         return self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
                             f"no frontier or related object left: the {LAST_RESORT}, "
                             f"{distance:.1f} m away", [])
+
+    def _last_resort_distance(self, frontier: Frontier, x: float, y: float) -> float:
+        """Travel to ``frontier`` on the latest candidates' field, else twice the straight line."""
+        travel = self._travel.at_cell(*frontier.goal_cell) if self._travel is not None else math.inf
+        if math.isfinite(travel):
+            return travel
+        return 2 * math.hypot(frontier.goal[0] - x, frontier.goal[1] - y)
 
     def _look(self, observation: Observation) -> Action | None:
         """Turning a full circle (at the start, at objects reached); None once done."""
@@ -412,7 +432,7 @@ class SemanticFrontierSearch:
                 note = self._decide(observation, DecisionMode.APPROACH_RELATED,
                                     f"{goal.label} {why}: choosing again", [])
                 return Action(Velocity(), decision or note)
-            self._given_up.append((observation.stamp_ns, goal.x, goal.y))
+            self._given_up.add(observation.stamp_ns, goal.x, goal.y)
             note = self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
                                 f"{goal.label} {why}: choosing again", [])
             return Action(Velocity(), decision or note)

@@ -1,10 +1,11 @@
 """Where objects were seen: detections on the floor plane, merged per instance (or, without
-instance ids, per class within SAME_OBJECT_M), their positions refined by later views."""
+instance ids, per class within SAME_OBJECT_M), their positions refined by later views; and where
+goals were given up."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from objnav.policy.base import Observation
 
@@ -42,3 +43,35 @@ class ObjectMemory:
         """The remembered object of ``class_name`` nearest to (x, y)."""
         return min((m for m in self.objects if m.class_name == class_name),
                    key=lambda m: (math.hypot(m.x - x, m.y - y), m.instance_id), default=None)
+
+
+@dataclass
+class GivenUp:
+    """Places where goals were given up (no progress, no path), with when: one rules out its
+    neighbourhood for ``hold_ns`` (the map changes: a door may turn out open after all);
+    ``for_good`` of them within ``radius_m`` of a place rule it out for the rest of the episode
+    (0: never for good, as before SearchRevision.GIVEN_UP_KEPT)."""
+
+    radius_m: float
+    hold_ns: int
+    for_good: int = 0
+    places: list[tuple[int, float, float]] = field(default_factory=list)  # (when, x, y)
+
+    def add(self, stamp_ns: int, x: float, y: float) -> None:
+        self.places.append((stamp_ns, x, y))
+
+    def times(self, x: float, y: float) -> int:
+        """How many goals were given up within radius_m of (x, y)."""
+        return sum(math.hypot(x - gx, y - gy) < self.radius_m for _, gx, gy in self.places)
+
+    def ruled_out(self, stamp_ns: int, x: float, y: float) -> bool:
+        if any(math.hypot(x - gx, y - gy) < self.radius_m
+               for when, gx, gy in self.places if stamp_ns - when < self.hold_ns):
+            return True
+        return self.for_good > 0 and self.times(x, y) >= self.for_good
+
+    def for_good_places(self) -> list[tuple[float, float]]:
+        """The places given up for good: each given-up place with for_good given up near it."""
+        if self.for_good <= 0:
+            return []
+        return [(gx, gy) for _, gx, gy in self.places if self.times(gx, gy) >= self.for_good]

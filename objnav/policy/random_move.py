@@ -25,7 +25,7 @@ from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
-from objnav.policy.exploration import FrontierGrid, known_window, travel_field
+from objnav.policy.exploration import FrontierGrid, frontier_cells, known_window, travel_field
 from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, wrap
 from objnav.policy.random_search import RandomSearch
 
@@ -56,6 +56,9 @@ class RandomMoveWeights:
     # distance (the turn would show what the camera has seen already).
     look_unknown_m: float = 2.5
     given_up_m: float = 1.0
+    # SearchRevision.GIVEN_UP_KEPT: this many goals given up within given_up_m of a place rule
+    # it out for good (one rules it out for GIVEN_UP_NS).
+    given_up_for_good: int = 2
 
 
 class MoveKind(Enum):
@@ -92,6 +95,7 @@ class RandomMoves:
         self._last_yaw: float | None = None
         self._looked = not self.weights.look_first
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
+        self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._failures = 0  # goals given up in a row
 
     @property
@@ -177,7 +181,9 @@ class RandomMoves:
 
     def _unseen_near(self, observation: Observation) -> bool:
         """Whether a turn here could show something new: before SearchRevision.SIDES_FIRST
-        always; since, when the map has unknown cells within look_unknown_m of the robot."""
+        always; since, when the map has unknown cells within look_unknown_m of the robot;
+        since SearchRevision.GIVEN_UP_KEPT, frontier cells (free beside unknown: what lies
+        behind a wall is unknown too, and a turn does not show it)."""
         if self.config.search_revision < SearchRevision.SIDES_FIRST:
             return True
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
@@ -194,8 +200,23 @@ class RandomMoves:
         ys = origin + (np.arange(r0, r1) + 0.5) * res
         xs = origin + (np.arange(c0, c1) + 0.5) * res
         within = np.hypot(xs[None, :] - x, ys[:, None] - y) <= reach
+        if self._kept:
+            edge = frontier_cells(grid.free_cells[r0:r1, c0:c1], grid.occupied_cells[r0:r1, c0:c1])
+            # Cells on the window's border count unknown beyond it: not a frontier for that.
+            edge[[0, -1], :] = False
+            edge[:, [0, -1]] = False
+            return bool((edge & within).any())
         unknown = ~(grid.free_cells[r0:r1, c0:c1] | grid.occupied_cells[r0:r1, c0:c1])
         return bool((unknown & within).any())
+
+    def _given_up_for_good(self, x: float, y: float) -> bool:
+        """SearchRevision.GIVEN_UP_KEPT: given_up_for_good goals given up within given_up_m
+        (each way, as the draws rule cells out) of (x, y)."""
+        if not self._kept:
+            return False
+        w = self.weights
+        return sum(abs(gx - x) <= w.given_up_m and abs(gy - y) <= w.given_up_m
+                   for _, gx, gy in self._given_up) >= w.given_up_for_good
 
     def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
@@ -233,13 +254,15 @@ class RandomMoves:
         ys = origin + (np.arange(r0, r1) + 0.5) * res
         xs = origin + (np.arange(c0, c1) + 0.5) * res
         for when, gx, gy in self._given_up:
-            if observation.stamp_ns - when < GIVEN_UP_NS:
+            if observation.stamp_ns - when < GIVEN_UP_NS or self._given_up_for_good(gx, gy):
                 near = (np.abs(ys - gy) <= w.given_up_m)[:, None] & (
                     np.abs(xs - gx) <= w.given_up_m)[None, :]
                 ok &= ~near
         weight = np.where(ok & (apart > w.trail_m), np.minimum(apart, w.max_m) - w.trail_m,
                           0.0) ** w.trail_power
         unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
+        if self._kept:  # the map's frontier: what lies behind walls is unknown too
+            unknown = frontier_cells(free, grid.occupied_cells[r0:r1, c0:c1])
         if unknown.any():
             weight *= np.where(ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m,
                                w.unknown_gain, 1.0)

@@ -158,3 +158,34 @@ def test_the_last_resort_is_the_nearest_frontier_not_a_random_move() -> None:
     assert last is not None and last.mode is c.DecisionMode.EXPLORE_FRONTIER
     assert "nearest frontier" in last.reason
     assert last.goal is not None and last.goal.position[0] < -1.7  # the gap, x -2.0 .. -1.75
+
+
+def test_the_last_resort_takes_the_frontiers_given_up_fewest_times_first() -> None:
+    # Three gaps too narrow to be candidates, east (1.5 m from the robot), north (2.0 m) and
+    # west (2.5 m); the robot cannot move, so each is given up after STUCK_NS. Revision 2 goes
+    # back to the nearer two once their minute is over; revision 3 keeps count and takes them
+    # in turn.
+    cells = room(4.0, 4.0)
+    cells[38:42, :5] = FREE
+    cells[38:42, -5:] = FREE
+    cells[-5:, 38:42] = FREE
+    grid = map_grid(np.pad(cells, ((0, 10), (10, 10)), constant_values=UNKNOWN), -2.5, -2.0)
+    model = load_model("paper-office")
+    chosen: dict[SearchRevision, list[tuple[int, int]]] = {}
+    for revision in (SearchRevision.SIDES_NEAR, SearchRevision.GIVEN_UP_KEPT):
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="cup", model=model, search_revision=revision), np.random.default_rng(0))
+        actions, t = look_round(policy, 0.5, 0.0, grid=grid)
+        decisions = [actions[-1].decision]
+        while t < 80.0:
+            t += 0.1
+            decisions.append(policy.act(observe(t, 0.5, 0.0, 0.0, grid=grid)).decision)
+        chosen[revision] = [(round(d.goal.position[0]), round(d.goal.position[1]))
+                            for d in decisions if d is not None and d.goal is not None
+                            and "nearest frontier" in d.reason]
+    east, north, west = (2, 0), (0, 2), (-2, 0)
+    old, new = chosen[SearchRevision.SIDES_NEAR], chosen[SearchRevision.GIVEN_UP_KEPT]
+    assert len(old) == len(new) == 13  # one every STUCK_NS and a step
+    assert old.count(west) == 1 and old.count(east) == 6  # as it was
+    assert [new.count(gap) for gap in (east, north, west)] == [5, 4, 4]
+    assert new[:6] == [east, north, west] * 2

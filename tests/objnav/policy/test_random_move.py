@@ -10,6 +10,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
+from objnav.policy.base import SearchRevision
 from objnav.policy.navigation import Navigator
 from objnav.policy.random_move import MoveKind, RandomMoves
 from objnav.semantic.paper import load_model
@@ -100,3 +101,22 @@ def test_the_semantic_node_moves_randomly_when_nothing_related_is_seen() -> None
     moves = [d for d in decisions if d.mode is c.DecisionMode.RANDOM]
     assert moves and all(d.goal is not None and d.chosen_class == "" for d in moves)
     assert "random move to" in moves[0].reason
+
+
+def test_it_turns_round_on_arrival_only_where_a_turn_shows_something_new() -> None:
+    # A closed room has unknown cells within reach (behind its walls) but no frontier: revision
+    # 2 turned round at every goal, revision 3 turns only once at the start there; in a room open
+    # at one end both turn on arrival.
+    def looks(revision: SearchRevision, grid: MapGrid) -> list[str]:
+        policy = make_policy(Strategy.SEMANTIC, PolicyConfig(
+            target="cup", model=load_model("paper-office"), search_revision=revision),
+            np.random.default_rng(5))
+        decisions = [d for *_, d in drive(policy, grid, 0.0, 0.0, 0.0, 40.0) if d is not None]
+        assert sum(d.mode is c.DecisionMode.RANDOM for d in decisions) >= 2
+        return [d.reason for d in decisions if d.mode is c.DecisionMode.LOOK_AROUND]
+
+    first = "nothing related in view: looking around first"
+    assert looks(SearchRevision.GIVEN_UP_KEPT, box()) == [first]
+    old = looks(SearchRevision.SIDES_NEAR, box())
+    assert old[0] == first and len(old) >= 3 and all("there: looking around" in r for r in old[1:])
+    assert len(looks(SearchRevision.GIVEN_UP_KEPT, box(unknown_beyond=4.0))) >= 3
