@@ -37,6 +37,7 @@ from objnav.policy.exploration import (
 )
 from objnav.policy.memory import GivenUp, ObjectMemory, Remembered
 from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule, distance_to, wrap
+from objnav.policy.random_move import RandomMoves, RandomMoveWeights
 from objnav.policy.random_search import RandomSearch
 
 EVALUATE_NS = 1_000_000_000
@@ -111,6 +112,11 @@ class SemanticFrontierSearch:
         self._memory = ObjectMemory()
         self._target = TargetRule(config, self._navigator)
         self._wanderer = RandomSearch(config, rng)
+        # SearchRevision.GIVEN_UP_KEPT: with no frontier left to try, the decision node's random
+        # move on the map (goals drawn away from the trail, toward the map's frontier) instead of
+        # the turn-and-drive move, which mostly kept the robot in the room it was in.
+        self._moves = (RandomMoves(config, rng, self._navigator, RandomMoveWeights(look_first=False))
+                       if config.search_revision >= SearchRevision.GIVEN_UP_KEPT else None)
         self._phase = _Phase.LOOK
         self._look_turned = 0.0
         self._last_yaw: float | None = None
@@ -267,6 +273,8 @@ class SemanticFrontierSearch:
     def act(self, observation: Observation) -> Action:
         self._navigator.observe(observation)
         self._memory.remember(observation)
+        if self._moves is not None:
+            self._moves.note_position(observation)
         action = self._choose(observation)
         velocity = self._navigator.unstick(observation, action.velocity)
         return Action(velocity, action.decision, self._navigator.path)
@@ -447,6 +455,15 @@ class SemanticFrontierSearch:
 
     def _wander(self, observation: Observation, why: str,
                 decision: Decision | None = None) -> Action:
+        if self._moves is not None:
+            if self._phase is not _Phase.WANDER:
+                self._moves.interrupt()
+            velocity, move = self._moves.act(observation)
+            if self._phase is not _Phase.WANDER or move is not None:
+                self._phase = _Phase.WANDER
+                reason = why + (": " + move.reason if move is not None else "")
+                decision = self._decide(observation, DecisionMode.RANDOM, reason, [])
+            return Action(velocity, decision)
         action = self._wanderer.act(observation)
         if self._phase is not _Phase.WANDER or action.decision is not None:
             self._phase = _Phase.WANDER

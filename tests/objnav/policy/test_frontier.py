@@ -87,11 +87,20 @@ def test_the_nearer_frontier_wins_unless_a_related_object_is_by_the_other() -> N
 
 
 def test_nothing_left_gives_random_moves() -> None:
+    # Revision 3 draws them on the map (objnav.policy.random_move), revision 2 turned and drove.
     grid = map_grid(room(4.0, 4.0), -2.0, -2.0)
-    actions, _ = look_round(frontier_search(), 0.0, 0.0, grid=grid)
-    decision = actions[-1].decision
-    assert decision is not None and decision.mode is c.DecisionMode.RANDOM
-    assert decision.reason.startswith("no frontier or related object left")
+    reasons = {}
+    for revision in (SearchRevision.SIDES_NEAR, SearchRevision.GIVEN_UP_KEPT):
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="cup", model=load_model("paper-office"), search_revision=revision),
+            np.random.default_rng(0))
+        actions, _ = look_round(policy, 0.0, 0.0, grid=grid)
+        decision = actions[-1].decision
+        assert decision is not None and decision.mode is c.DecisionMode.RANDOM
+        assert decision.reason.startswith("no frontier or related object left")
+        reasons[revision] = decision.reason
+    assert "random move (start): turn to" in reasons[SearchRevision.SIDES_NEAR]
+    assert "random move to" in reasons[SearchRevision.GIVEN_UP_KEPT]
 
 
 def test_without_a_map_it_explores_on_the_one_grown_from_depth() -> None:
