@@ -63,7 +63,9 @@ class SearchRevision(IntEnum):
     # frontier search's last resort never takes a frontier ruled out while another is left, and
     # takes the nearest by travel on the map. The random move weighs up cells near the map's
     # frontier (free cells beside unseen ones), not near any unknown cell (those behind every
-    # wall), and turns round on arrival only where a frontier lies within reach.
+    # wall), and nearer ones (3 m from the trail counts as new, travel discounts), and turns
+    # round on arrival only where a frontier lies within reach; semantic-frontier with no
+    # frontier left makes those random moves, not turn-and-drive ones.
     GIVEN_UP_KEPT = 3
 
 

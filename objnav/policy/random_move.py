@@ -59,6 +59,11 @@ class RandomMoveWeights:
     # SearchRevision.GIVEN_UP_KEPT: this many goals given up within given_up_m of a place rule
     # it out for good (one rules it out for GIVEN_UP_NS).
     given_up_for_good: int = 2
+    # SearchRevision.GIVEN_UP_KEPT: a cell this far from the trail is as new as one farther,
+    # and a cell's chance falls with its travel distance by exp(-travel / travel_scale_m): the
+    # draw sent the robot 10 m back across the flat, past the doorway just seen beside it.
+    apart_cap_m: float = 3.0
+    travel_scale_m: float = 4.0
 
 
 class MoveKind(Enum):
@@ -258,8 +263,11 @@ class RandomMoves:
                 near = (np.abs(ys - gy) <= w.given_up_m)[:, None] & (
                     np.abs(xs - gx) <= w.given_up_m)[None, :]
                 ok &= ~near
-        weight = np.where(ok & (apart > w.trail_m), np.minimum(apart, w.max_m) - w.trail_m,
+        cap = w.apart_cap_m if self._kept else w.max_m
+        weight = np.where(ok & (apart > w.trail_m), np.minimum(apart, cap) - w.trail_m,
                           0.0) ** w.trail_power
+        if self._kept:
+            weight = weight * np.exp(-np.where(ok, travel.distance, 0.0) / w.travel_scale_m)
         unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
         if self._kept:  # the map's frontier: what lies behind walls is unknown too
             unknown = frontier_cells(free, grid.occupied_cells[r0:r1, c0:c1])

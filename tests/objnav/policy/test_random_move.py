@@ -120,3 +120,31 @@ def test_it_turns_round_on_arrival_only_where_a_turn_shows_something_new() -> No
     old = looks(SearchRevision.SIDES_NEAR, box())
     assert old[0] == first and len(old) >= 3 and all("there: looking around" in r for r in old[1:])
     assert len(looks(SearchRevision.GIVEN_UP_KEPT, box(unknown_beyond=4.0))) >= 3
+
+
+def test_revision_3_draws_the_new_space_nearer_at_hand() -> None:
+    # A hall 12 m long, the robot at its west end: revision 2's draws favoured the cells
+    # farthest from the trail, the far end 10 m off; revision 3 counts cells 3 m or more from
+    # the trail alike and weighs them down with their travel distance. Still a draw.
+    grid = map_grid(room(12.0, 3.0), -1.0, -1.5)
+
+    def goals(revision: SearchRevision) -> list[tuple[float, float]]:
+        config = PolicyConfig(target="cup", search_revision=revision)
+        drawn = []
+        for seed in range(20):
+            navigator = Navigator(config)
+            moves = RandomMoves(config, np.random.default_rng(seed), navigator)
+            yaw, t, move = 0.0, 0.0, None
+            while move is None or move.kind is MoveKind.LOOK:
+                o = observe(t, 0.0, 0.0, yaw, grid=grid)
+                navigator.observe(o)
+                moves.note_position(o)
+                _, move = moves.act(o)
+                t, yaw = t + 0.1, yaw + 0.13
+            assert move.kind is MoveKind.GOAL and move.goal is not None
+            drawn.append(move.goal)
+        return drawn
+
+    old, new = goals(SearchRevision.SIDES_NEAR), goals(SearchRevision.GIVEN_UP_KEPT)
+    assert np.mean([x for x, _ in new]) < np.mean([x for x, _ in old]) - 1.5
+    assert all(x > 1.0 for x, _ in new) and len(set(new)) > 10  # away from the trail, at random
