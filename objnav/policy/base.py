@@ -76,7 +76,10 @@ LATEST_SEARCH = SearchRevision.GIVEN_UP_KEPT
 # the map (apartment, one trial per target; the kitchenette, three), took no episode more than
 # 0.2 s longer and reached one revision 0 did not (README, "Search strategies and the paper's
 # Table 2").
-DEFAULT_SEARCH = SearchRevision.SIDES_NEAR
+# GIVEN_UP_KEPT, against SIDES_NEAR on the slowest starts of the last protocol (apartment; the
+# README, "Search revision 3"), reached two teddy bears SIDES_NEAR did not in 300 s and took
+# each of the others less time.
+DEFAULT_SEARCH = SearchRevision.GIVEN_UP_KEPT
 
 
 @dataclass
