@@ -69,9 +69,3 @@ class GivenUp:
                for when, gx, gy in self.places if stamp_ns - when < self.hold_ns):
             return True
         return self.for_good > 0 and self.times(x, y) >= self.for_good
-
-    def for_good_places(self) -> list[tuple[float, float]]:
-        """The places given up for good: each given-up place with for_good given up near it."""
-        if self.for_good <= 0:
-            return []
-        return [(gx, gy) for _, gx, gy in self.places if self.times(gx, gy) >= self.for_good]

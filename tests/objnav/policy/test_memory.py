@@ -13,7 +13,7 @@ def test_a_place_given_up_once_is_ruled_out_for_a_while() -> None:
     assert given_up.ruled_out(20 * S, 1.3, 2.2)  # within the radius, within the hold
     assert not given_up.ruled_out(20 * S, 2.0, 2.0)  # 1 m away
     assert not given_up.ruled_out(71 * S, 1.0, 2.0)  # the hold is over: the map may have changed
-    assert given_up.times(1.0, 2.0) == 1 and given_up.for_good_places() == []
+    assert given_up.times(1.0, 2.0) == 1
 
 
 def test_a_place_given_up_twice_is_ruled_out_for_good() -> None:
@@ -22,7 +22,7 @@ def test_a_place_given_up_twice_is_ruled_out_for_good() -> None:
     given_up.add(30 * S, 1.4, 2.0)  # the same frontier, moved a little as the map grew
     assert given_up.ruled_out(500 * S, 1.2, 2.0)
     assert not given_up.ruled_out(500 * S, 3.0, 2.0)
-    assert given_up.times(1.2, 2.0) == 2 and len(given_up.for_good_places()) == 2
+    assert given_up.times(1.2, 2.0) == 2
 
 
 def test_without_for_good_nothing_is_ruled_out_for_good() -> None:
@@ -32,4 +32,3 @@ def test_without_for_good_nothing_is_ruled_out_for_good() -> None:
         given_up.add(when * S, 1.0, 2.0)
     assert given_up.ruled_out(80 * S, 1.0, 2.0)
     assert not given_up.ruled_out(91 * S, 1.0, 2.0)
-    assert given_up.for_good_places() == []
