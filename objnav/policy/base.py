@@ -76,9 +76,11 @@ LATEST_SEARCH = SearchRevision.GIVEN_UP_KEPT
 # the map (apartment, one trial per target; the kitchenette, three), took no episode more than
 # 0.2 s longer and reached one revision 0 did not (README, "Search strategies and the paper's
 # Table 2").
-# GIVEN_UP_KEPT, against SIDES_NEAR on the slowest starts of the last protocol (apartment; the
-# README, "Search revision 3"), reached two teddy bears SIDES_NEAR did not in 300 s and took
-# each of the others less time.
+# GIVEN_UP_KEPT, against SIDES_NEAR on the last protocol's seeds (apartment; the README,
+# "Search revision 3"): semantic found the two teddy bears SIDES_NEAR never saw in 300 s (trials
+# 0-3: 4/4 in 599 s against 2/4 in 1005 s), semantic-frontier's slow starts took up to 111 s
+# less and its others the same; semantic's other targets (trials 0-2, other random draws) took
+# 140 s more in all.
 DEFAULT_SEARCH = SearchRevision.GIVEN_UP_KEPT
 
 
