@@ -78,7 +78,7 @@ LATEST_SEARCH = SearchRevision.GIVEN_UP_KEPT
 # Table 2").
 # GIVEN_UP_KEPT, against SIDES_NEAR on the last protocol's seeds (apartment; the README,
 # "Search revision 3"): semantic found the two teddy bears SIDES_NEAR never saw in 300 s (trials
-# 0-3: 4/4 in 599 s against 2/4 in 1005 s), semantic-frontier's slow starts took up to 111 s
+# 0-5: 6/6 in 1055 s against 4/6 in 1381 s), semantic-frontier's slow starts took up to 111 s
 # less and its others the same; semantic's other targets (trials 0-2, other random draws) took
 # 140 s more in all.
 DEFAULT_SEARCH = SearchRevision.GIVEN_UP_KEPT
