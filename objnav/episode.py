@@ -27,6 +27,7 @@ from objnav.policy import (
     make_policy,
 )
 from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
+from objnav.policy.frontier import FrontierWeights
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
@@ -65,6 +66,8 @@ class EpisodeConfig:
     oracle: OracleConfig = field(default_factory=OracleConfig)
     # How the strategies search and approach the target (objnav.policy.base.SearchRevision).
     search_revision: SearchRevision = DEFAULT_SEARCH
+    # How semantic-frontier scores its goals (--set frontier.room_weight=1.0 and the like).
+    frontier: FrontierWeights = field(default_factory=FrontierWeights)
     # The TF tree (/tf, /tf_static, /ground_truth/tf, REP 105 frame names) and the detections
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True
@@ -105,6 +108,8 @@ class EpisodeConfig:
             camera = CameraConfig(**values.pop("camera"))
             robot = RobotConfig(**values.pop("robot"))
             oracle = OracleConfig(**values.pop("oracle"))
+            # Logs from before the weights were settings scored with these defaults.
+            frontier = FrontierWeights(**values.pop("frontier", {}))
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.
             localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))
@@ -122,7 +127,7 @@ class EpisodeConfig:
             values["slam_revision"] = SlamRevision(
                 values.get("slam_revision", SlamRevision.ORIGINAL))
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
-                       robot=robot, oracle=oracle)
+                       robot=robot, oracle=oracle, frontier=frontier)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
             raise EpisodeError(f"not an episode configuration: {err}") from None
 
@@ -197,7 +202,7 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
             target=config.target, model=model, ground_truth=truth,
             max_linear_mps=config.robot.max_linear_mps,
             max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m,
-            search_revision=config.search_revision),
+            search_revision=config.search_revision, frontier_weights=config.frontier),
             np.random.default_rng(policy_seed))
     except PolicyError as err:
         raise EpisodeError(f"strategy {config.strategy.value}: {err}") from None

@@ -85,8 +85,8 @@ def add_record_sim(sources: Commands) -> None:
 
 
 def setting(value: str) -> tuple[str, str]:
-    """--set KEY=VALUE: a field of the episode configuration (group.field inside camera, robot
-    and oracle), its value typed like the field's and checked on the default configuration
+    """--set KEY=VALUE: a field of the episode configuration (group.field inside camera, robot,
+    oracle and frontier), its value typed like the field's and checked on the default configuration
     when the command line is parsed."""
     from objnav.episode import EpisodeConfig
     from replay.errors import ReplayError
@@ -127,7 +127,8 @@ def add_setting_arguments(parser: argparse.ArgumentParser,
     parser.add_argument("--set", type=checked, action="append", default=[], dest="settings",
                         metavar="KEY=VALUE",
                         help="a setting of the episode configuration (repeatable): a field of "
-                             "config.json, group.field inside camera, robot and oracle, e.g. "
+                             "config.json, group.field inside camera, robot, oracle and frontier "
+                             "(semantic-frontier's weights), e.g. "
                              "policy_on_map=false (the policy on the wheel odometry and a grid "
                              "grown from depth) or robot.odom_noise_per_m=0.01")
     parser.add_argument("--odometry-noise", type=odometry_noise, default=1.0, metavar="SCALE",

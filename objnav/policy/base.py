@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,9 @@ import numpy.typing as npt
 from objnav.messages.convert import Decision, Detection, Intrinsics, Odometry, Velocity
 from objnav.planning.grid import PlanningGrid
 from objnav.semantic.model import SemanticModel
+
+if TYPE_CHECKING:
+    from objnav.policy.frontier import FrontierWeights
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +100,8 @@ class PolicyConfig:
     # The target counts as reached when it is in view and this close (depth).
     arrive_distance_m: float = 0.8
     search_revision: SearchRevision = LATEST_SEARCH
+    # semantic-frontier's scoring (None: objnav.policy.frontier.FrontierWeights' defaults).
+    frontier_weights: FrontierWeights | None = None
 
 
 @dataclass(frozen=True)

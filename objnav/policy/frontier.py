@@ -27,6 +27,7 @@ from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, SearchRevision
+from objnav.policy.errors import PolicyError
 from objnav.policy.exploration import (
     Frontier,
     FrontierGrid,
@@ -76,6 +77,16 @@ class FrontierWeights:
     # frontiers within this distance of it.
     given_up_m: float = 0.8
 
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if isinstance(value, bool):
+                continue
+            # Scales and distances divide or bound: zero or less, NaN or inf make no search.
+            positive = name not in ("frontier_base", "room_weight", "min_relatedness")
+            if not math.isfinite(value) or value < 0 or (positive and value == 0):
+                raise PolicyError(f"frontier weight {name} must be a finite number "
+                                  f"{'above' if positive else 'at least'} 0, got {value}")
+
 
 class _Kind(Enum):
     FRONTIER = "frontier"
@@ -104,7 +115,7 @@ class SemanticFrontierSearch:
     def __init__(self, config: PolicyConfig, rng: np.random.Generator,
                  weights: FrontierWeights | None = None) -> None:
         self.config = config
-        self.weights = weights or FrontierWeights()
+        self.weights = weights or config.frontier_weights or FrontierWeights()
         self._navigator = Navigator(config)
         self._memory = ObjectMemory()
         self._target = TargetRule(config, self._navigator)

@@ -158,3 +158,30 @@ def test_the_last_resort_is_the_nearest_frontier_not_a_random_move() -> None:
     assert last is not None and last.mode is c.DecisionMode.EXPLORE_FRONTIER
     assert "nearest frontier" in last.reason
     assert last.goal is not None and last.goal.position[0] < -1.7  # the gap, x -2.0 .. -1.75
+
+
+def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
+    import json
+
+    import pytest
+
+    from objnav.episode import EpisodeConfig, episode_brain, model_bytes
+    from objnav.policy.errors import PolicyError
+    from objnav.policy.frontier import FrontierWeights, SemanticFrontierSearch
+    from replay.errors import ReplayError
+    from replay.settings import apply_setting
+
+    config = apply_setting(EpisodeConfig(strategy=Strategy.SEMANTIC_FRONTIER),
+                           "frontier.room_weight", "1.5")
+    assert config.frontier == FrontierWeights(room_weight=1.5)
+    assert EpisodeConfig.from_json(config.to_json()) == config
+    policy = episode_brain(config, {1: "cup"}, model_bytes(config)).policy
+    assert isinstance(policy, SemanticFrontierSearch) and policy.weights.room_weight == 1.5
+    # A log recorded before the weights were settings scored with today's defaults.
+    values = json.loads(config.to_json())
+    del values["frontier"]
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights()
+    with pytest.raises(PolicyError, match="distance_scale_m"):
+        FrontierWeights(distance_scale_m=0.0)
+    with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
+        apply_setting(config, "frontier.room_weight", "-1")
