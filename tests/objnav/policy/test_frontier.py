@@ -198,3 +198,30 @@ def test_the_last_resort_takes_the_frontiers_given_up_fewest_times_first() -> No
     assert old.count(west) == 1 and old.count(east) == 6  # as it was
     assert [new.count(gap) for gap in (east, north, west)] == [5, 4, 4]
     assert new[:6] == [east, north, west] * 2
+
+
+def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
+    import json
+
+    import pytest
+
+    from objnav.episode import EpisodeConfig, episode_brain, model_bytes
+    from objnav.policy.errors import PolicyError
+    from objnav.policy.frontier import FrontierWeights, SemanticFrontierSearch
+    from replay.errors import ReplayError
+    from replay.settings import apply_setting
+
+    config = apply_setting(EpisodeConfig(strategy=Strategy.SEMANTIC_FRONTIER),
+                           "frontier.room_weight", "1.5")
+    assert config.frontier == FrontierWeights(room_weight=1.5)
+    assert EpisodeConfig.from_json(config.to_json()) == config
+    policy = episode_brain(config, {1: "cup"}, model_bytes(config)).policy
+    assert isinstance(policy, SemanticFrontierSearch) and policy.weights.room_weight == 1.5
+    # A log recorded before the weights were settings scored with today's defaults.
+    values = json.loads(config.to_json())
+    del values["frontier"]
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights()
+    with pytest.raises(PolicyError, match="distance_scale_m"):
+        FrontierWeights(distance_scale_m=0.0)
+    with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
+        apply_setting(config, "frontier.room_weight", "-1")
