@@ -57,6 +57,14 @@ class SearchRevision(IntEnum):
     # the target in view is crept at straight by its bearing in the image; a drive to a spot
     # ends after PATH_STALL_NS without progress in a straight line or along the path.
     SIDES_NEAR = 2
+    # SIDES_NEAR with the bookkeeping of given-up goals kept (objnav.policy.memory.GivenUp): a
+    # place given up twice (a frontier or a random move's goal: no progress, no path, reached
+    # and still unseen past) is ruled out for the rest of the episode, not for a minute; the
+    # frontier search's last resort never takes a frontier ruled out while another is left, and
+    # takes the nearest by travel on the map. The random move weighs up cells near the map's
+    # frontier (free cells beside unseen ones), not near any unknown cell (those behind every
+    # wall), and turns round on arrival only where a frontier lies within reach.
+    GIVEN_UP_KEPT = 3
 
 
 LATEST_SEARCH = SearchRevision.SIDES_NEAR
