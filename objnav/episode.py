@@ -172,7 +172,9 @@ def ground_truth(config: EpisodeConfig, scene: Scene) -> GroundTruth:
                        targets=tuple((r.cx, r.cy, r.sx, r.sy, r.yaw) for r in targets),
                        success_radius_m=config.success_radius_m,
                        obstacles=rasterise(scene.obstacles(), space.origin, space.free.shape,
-                                           space.resolution))
+                                           space.resolution),
+                       walls=rasterise([w.rect for w in scene.walls()], space.origin,
+                                       space.free.shape, space.resolution))
 
 
 def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None,

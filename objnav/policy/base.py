@@ -28,6 +28,8 @@ class GroundTruth:
     success_radius_m: float
     # Cells under walls and furniture, on the same grid as ``free`` (what depth points hit).
     obstacles: npt.NDArray[np.bool_] | None = None
+    # The cells under walls alone (the same grid): a wall never holds the target up.
+    walls: npt.NDArray[np.bool_] | None = None
 
     def to_map(self, x: float, y: float) -> tuple[float, float]:
         sx, sy, yaw = self.start

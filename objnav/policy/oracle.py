@@ -78,19 +78,25 @@ def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
 
 
 def visible_cells(truth: GroundTruth, gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
-                  near: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+                  near: npt.NDArray[np.bool_], walls_block: bool = False) -> npt.NDArray[np.bool_]:
     """Which of the cells ``near`` (cell centres ``gx``, ``gy``) see a target: the line from the
     cell to the target's centre crosses no obstacle cell but those of the obstacles under or
-    touching the target (the table it stands on)."""
+    touching the target (the table it stands on). With ``walls_block`` (SearchRevision.
+    GIVEN_UP_KEPT) the walls are never among those: a bed that touches a wall made every wall
+    connected to it count as the bed, and cells in the next room "saw" a teddy bear on it."""
     seeing = np.zeros(near.shape, dtype=bool)
     if truth.obstacles is None or not near.any():
         return near.copy()
     res = truth.resolution
-    labels, _ = ndimage.label(truth.obstacles, structure=np.ones((3, 3), dtype=bool))
+    walls = truth.walls if walls_block and truth.walls is not None else None
+    labels, _ = ndimage.label(truth.obstacles if walls is None else truth.obstacles & ~walls,
+                              structure=np.ones((3, 3), dtype=bool))
     rows, cols = np.nonzero(near)
     for box in truth.targets:
         touching = truth.obstacles & (distance_to_box(gx, gy, box) <= res)
         support = np.isin(labels, np.unique(labels[touching]))
+        if walls is not None:
+            support &= labels > 0
         blocking = truth.obstacles & ~support
         cx, cy = box[0], box[1]
         x0, y0 = gx[rows, cols], gy[rows, cols]
@@ -207,7 +213,8 @@ class OracleSearch:
         # keep MARGIN_M more than its radius off obstacles wherever the scene allows.
         zone = np.zeros_like(truth.free)
         passable = truth.free
-        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m) & ~self._excluded
+        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m, self._by_walk)
+                  & ~self._excluded
                   if self._sides else None)
         chosen = (self._zone_by_walk(truth, near, clearance, seeing, robot)
                   if self._by_walk and seeing is not None else None)
