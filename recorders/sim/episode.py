@@ -28,7 +28,7 @@ from objnav.messages.frames import Frame as TfFrame
 from objnav.policy import USES_MODEL
 from objnav.tf import ground_truth_tf, static_tf
 from objnav.world.geometry import Rect
-from objnav.world.reachability import free_space
+from objnav.world.reachability import free_space, rasterise
 from objnav.world.robot import PlanarPose
 from objnav.world.scene import Scene, load_scene, resolve_scene
 from objnav.world.starts import sample_start, target_footprints
@@ -157,8 +157,9 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
         result.cpu_s = time.process_time() - cpu_start
     finally:
         world.close()
-    result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
-                                                  config.success_radius_m)
+    result.shortest_path_m = shortest_path_length(
+        space, start.x, start.y, targets, config.success_radius_m,
+        rasterise([w.rect for w in scene.walls()], space.origin, space.free.shape, space.resolution))
     if writer is not None:
         writer.add_metadata(EPISODE_METADATA, result.metadata())
     return result
