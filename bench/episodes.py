@@ -23,7 +23,7 @@ from objnav.world.errors import EpisodeError, SceneError
 from objnav.world.reachability import free_space
 from objnav.world.scene import Scene, parse_scene
 from objnav.world.starts import target_footprints
-from recorders.sim.paths import shortest_path_length, spl
+from recorders.sim.paths import shortest_path_length, spl, wall_cells
 from replay.errors import ReplayError
 from replay.reader import LogReader
 
@@ -106,10 +106,12 @@ def evaluate_episode(path: Path) -> EpisodeMetrics:
         np.count_nonzero(last_mask == i) >= config.oracle.min_pixels for i in target_ids)
     success = bool(near and in_view)
     space = free_space(scene, config.robot.radius_m)
+    # Points behind a wall lie within the radius but never see the target: no goal.
+    walls = wall_cells(scene, space)
     start_d = shortest_path_length(space, float(xy[0][0]), float(xy[0][1]), targets,
-                                   config.success_radius_m)
+                                   config.success_radius_m, walls)
     end_d = shortest_path_length(space, float(end_x), float(end_y), targets,
-                                 config.success_radius_m)
+                                 config.success_radius_m, walls)
     soft = 0.0
     if math.isfinite(start_d) and math.isfinite(end_d) and start_d > 0:
         progress = max(0.0, 1.0 - end_d / start_d)

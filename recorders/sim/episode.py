@@ -28,12 +28,12 @@ from objnav.messages.frames import Frame as TfFrame
 from objnav.policy import USES_MODEL
 from objnav.tf import ground_truth_tf, static_tf
 from objnav.world.geometry import Rect
-from objnav.world.reachability import free_space, rasterise
+from objnav.world.reachability import free_space
 from objnav.world.robot import PlanarPose
 from objnav.world.scene import Scene, load_scene, resolve_scene
 from objnav.world.starts import sample_start, target_footprints
 from recorders.logwriter import Attachment, AttachmentKind, LogWriter, RunMetadata
-from recorders.sim.paths import shortest_path_length, spl
+from recorders.sim.paths import shortest_path_length, spl, wall_cells
 from recorders.sim.robot import Robot
 
 if TYPE_CHECKING:
@@ -157,9 +157,8 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
         result.cpu_s = time.process_time() - cpu_start
     finally:
         world.close()
-    result.shortest_path_m = shortest_path_length(
-        space, start.x, start.y, targets, config.success_radius_m,
-        rasterise([w.rect for w in scene.walls()], space.origin, space.free.shape, space.resolution))
+    result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
+                                                  config.success_radius_m, wall_cells(scene, space))
     if writer is not None:
         writer.add_metadata(EPISODE_METADATA, result.metadata())
     return result

@@ -8,7 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 from objnav.world.geometry import Rect
-from objnav.world.reachability import FreeSpace
+from objnav.world.reachability import FreeSpace, rasterise
+from objnav.world.scene import Scene
 
 
 def shortest_path_length(space: FreeSpace, x: float, y: float, targets: list[Rect],
@@ -47,6 +48,13 @@ def shortest_path_length(space: FreeSpace, x: float, y: float, targets: list[Rec
     if np.ma.is_masked(value) or not np.isfinite(value):
         return math.inf
     return float(value)
+
+
+def wall_cells(scene: Scene, space: FreeSpace) -> npt.NDArray[np.bool_]:
+    """The cells under the scene's walls, on the free space's grid (``shortest_path_length``'s
+    ``walls``)."""
+    return rasterise([w.rect for w in scene.walls()], space.origin, space.free.shape,
+                     space.resolution)
 
 
 def _unwalled(space: FreeSpace, walls: npt.NDArray[np.bool_], gx: npt.NDArray[np.float64],
