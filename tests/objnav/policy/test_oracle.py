@@ -189,3 +189,26 @@ def test_from_given_up_kept_a_drive_that_makes_no_progress_gives_the_zone_up() -
     assert len(decisions[SearchRevision.SIDES_NEAR]) == 1  # the first plan only
     assert len(decisions[SearchRevision.GIVEN_UP_KEPT]) == 2
     assert decisions[SearchRevision.GIVEN_UP_KEPT][1].startswith("no way on to the cup")
+
+
+def test_from_given_up_kept_walls_block_the_view_even_where_the_target_s_bed_touches_one() -> None:
+    from objnav.policy.oracle import visible_cells
+
+    res = 0.05
+    walls = np.zeros((80, 80), dtype=bool)  # 4 m x 4 m
+    walls[:, :2] = True  # the west wall, x 0 to 0.1
+    walls[50:52, :] = True  # a wall across at y 2.5 to 2.6, the next room north of it
+    obstacles = walls.copy()
+    obstacles[20:46, 2:40] = True  # a bed against the west wall: x 0.1 to 2.0, y 1.0 to 2.3
+    truth = GroundTruth(start=(3.0, 0.5, 0.0), free=~obstacles, origin=(0.0, 0.0), resolution=res,
+                        targets=((1.0, 2.0, 0.2, 0.2, 0.0),), success_radius_m=1.0,
+                        obstacles=obstacles, walls=walls)
+    xs = (np.arange(80) + 0.5) * res
+    gx, gy = np.meshgrid(xs, xs)
+    cells = np.zeros((80, 80), dtype=bool)
+    cells[56, 20] = True  # (1.0, 2.8): in the next room, 0.7 m from the teddy bear
+    cells[10, 20] = True  # (1.0, 0.5): beside the bed, in its room
+    before = visible_cells(truth, gx, gy, cells)
+    assert before[56, 20]  # the walls, joined to the bed, counted as what holds it up
+    after = visible_cells(truth, gx, gy, cells, walls_block=True)
+    assert not after[56, 20] and after[10, 20]
