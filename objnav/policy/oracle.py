@@ -50,18 +50,8 @@ FIT_MAX_TURN = 0.02
 # cells within GIVE_UP_M of the robot leave the zone.
 FACING_NS = 3_000_000_000
 GIVE_UP_M = 0.4
-# SearchRevision.GIVEN_UP_KEPT: the goal zone is chosen by the walk to it from the robot and its
-# depth inside the success radius, not by a fixed margin first. A cell deeper than the radius
-# less ZONE_MARGIN_M costs DEPTH_WEIGHT per metre of walk beyond it (a short walk to the rim of
-# the radius beats a walk round the room to its middle); cells within POSE_SLACK_M of the rim
-# are left out while others are left (the pose is a few centimetres off: a stop there often
-# lies outside). The zone holds the cells within ZONE_TOLERANCE_M of the best score. The path
-# keeps its clearance unless that makes the walk DETOUR_M longer (a narrow gap). Driving to the
-# zone STALL_NS without STALL_PROGRESS_S less travel time, the zone is given up.
-DEPTH_WEIGHT = 4.0
-POSE_SLACK_M = 0.05
-ZONE_TOLERANCE_M = 0.2
-DETOUR_M = 1.0
+# SearchRevision.GIVEN_UP_KEPT: walls block the line of sight (visible_cells' walls_block), and
+# driving to the zone STALL_NS without STALL_PROGRESS_S less travel time, the zone is given up.
 STALL_NS = 10_000_000_000
 STALL_PROGRESS_S = 0.2
 
@@ -177,9 +167,9 @@ class OracleSearch:
         self.truth = config.ground_truth
         self._rng = rng  # unused: the oracle is deterministic; kept for the common signature
         self._sides = config.search_revision >= SearchRevision.SIDES_FIRST
-        self._by_walk = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
+        self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._excluded = np.zeros(self.truth.free.shape, dtype=bool)  # zone cells given up
-        self._travel, self._zone = self._travel_time(self.truth, self.truth.start[:2])
+        self._travel, self._zone = self._travel_time(self.truth)
         if not np.isfinite(self._travel).any():
             raise PolicyError(f"the oracle finds no free cell within reach of a {config.target}")
         self._navigator = Navigator(config)  # for its back-off when blocked
@@ -194,11 +184,9 @@ class OracleSearch:
     def name(self) -> str:
         return "oracle"
 
-    def _travel_time(self, truth: GroundTruth, robot: tuple[float, float]
-                     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+    def _travel_time(self, truth: GroundTruth) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
         """Travel time (s at unit speed in the open) to the goal zone over the free space; inf
-        outside it and where the zone cannot be reached. ``robot``: where the robot is (the
-        scene's frame), for SearchRevision.GIVEN_UP_KEPT's choice of the zone."""
+        outside it and where the zone cannot be reached."""
         import skfmm
 
         rows, cols = truth.free.shape
@@ -213,12 +201,10 @@ class OracleSearch:
         # keep MARGIN_M more than its radius off obstacles wherever the scene allows.
         zone = np.zeros_like(truth.free)
         passable = truth.free
-        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m, self._by_walk)
+        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m, self._kept)
                   & ~self._excluded
                   if self._sides else None)
-        chosen = (self._zone_by_walk(truth, near, clearance, seeing, robot)
-                  if self._by_walk and seeing is not None else None)
-        for sees in () if chosen is not None else (seeing, None) if seeing is not None else (None,):
+        for sees in (seeing, None) if seeing is not None else (None,):
             for passable in (truth.free & (clearance > MARGIN_M), truth.free):
                 for reach in (truth.success_radius_m - ZONE_MARGIN_M, truth.success_radius_m):
                     zone = passable & (near <= reach)
@@ -230,8 +216,6 @@ class OracleSearch:
                     break
             if zone.any():
                 break
-        if chosen is not None:
-            zone, passable = chosen
         if not zone.any():
             return np.full(truth.free.shape, np.inf), zone
         # Slower near obstacles: the path keeps to the middle of doors, a little longer than
@@ -246,49 +230,6 @@ class OracleSearch:
         filled[zone] = 0.0
         return filled, zone
 
-    def _zone_by_walk(self, truth: GroundTruth, near: npt.NDArray[np.float64],
-                      clearance: npt.NDArray[np.float64], seeing: npt.NDArray[np.bool_],
-                      robot: tuple[float, float]
-                      ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]] | None:
-        """SearchRevision.GIVEN_UP_KEPT: the goal zone (cells that see the target, scored by
-        the walk from the robot and their depth in the success radius) and the cells its path
-        crosses; None where no such cell can be walked to (the zone rule before it applies)."""
-        import skfmm
-
-        radius = truth.success_radius_m
-        candidates = truth.free & seeing & (near <= radius)
-        inner = candidates & (near <= radius - POSE_SLACK_M)
-        if inner.any():
-            candidates = inner
-        if not candidates.any():
-            return None
-        # From the free cell nearest the robot (its start may lie just off the free space).
-        _, (index_r, index_c) = ndimage.distance_transform_edt(~truth.free, return_indices=True)
-        row, col = self._cell(*robot)
-        row = min(max(row, 0), truth.free.shape[0] - 1)
-        col = min(max(col, 0), truth.free.shape[1] - 1)
-        row, col = int(index_r[row, col]), int(index_c[row, col])
-        walks = []
-        for passable in (truth.free & (clearance > MARGIN_M), truth.free):
-            if not passable[row, col]:
-                walks.append((np.full(truth.free.shape, np.inf), passable))
-                continue
-            source = np.ones(truth.free.shape)
-            source[row, col] = -1.0
-            phi = np.ma.MaskedArray(source, mask=~passable)
-            try:
-                walk = np.ma.filled(skfmm.distance(phi, dx=truth.resolution), np.inf)
-            except ValueError:
-                walk = np.full(truth.free.shape, np.inf)
-            walks.append((np.asarray(walk, dtype=np.float64), passable))
-        score = [np.where(candidates, w + DEPTH_WEIGHT * np.maximum(0.0, near - (radius - ZONE_MARGIN_M)),
-                          np.inf) for w, _ in walks]
-        best = [float(s.min()) for s in score]
-        if not math.isfinite(min(best)):
-            return None
-        pick = 0 if best[0] <= best[1] + DETOUR_M else 1
-        return score[pick] <= best[pick] + ZONE_TOLERANCE_M, walks[pick][1]
-
     def _gave_up_here(self, stamp_ns: int, x: float, y: float) -> bool:
         """Facing the target in the zone for FACING_NS and the episode still going on: the zone
         near here is given up (True), the travel times computed again."""
@@ -302,12 +243,12 @@ class OracleSearch:
         ys = t.origin[1] + (np.arange(rows) + 0.5) * t.resolution
         xs = t.origin[0] + (np.arange(cols) + 0.5) * t.resolution
         self._excluded |= np.hypot(xs[None, :] - x, ys[:, None] - y) < GIVE_UP_M
-        travel, zone = self._travel_time(t, (x, y))
+        travel, zone = self._travel_time(t)
         if np.isfinite(travel).any():
             self._travel, self._zone, self._arrived = travel, zone, False
         return True
 
-    def _stalled(self, stamp_ns: int, travel: float, x: float, y: float) -> bool:
+    def _stalled(self, stamp_ns: int, travel: float) -> bool:
         """SearchRevision.GIVEN_UP_KEPT: driving to the zone STALL_NS without STALL_PROGRESS_S
         less travel time (blocked on the way: a gap the pose error makes too narrow), the zone
         is given up (True) and the travel times computed again."""
@@ -318,7 +259,7 @@ class OracleSearch:
             return False
         self._stall = None
         self._excluded |= self._zone
-        travel_time, zone = self._travel_time(self.truth, (x, y))
+        travel_time, zone = self._travel_time(self.truth)
         if not np.isfinite(travel_time).any():
             return False
         self._travel, self._zone, self._arrived = travel_time, zone, False
@@ -436,8 +377,8 @@ class OracleSearch:
             self._facing_since = None
             turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
             return Action(Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing)), decision, plan)
-        if self._by_walk and self._stalled(observation.stamp_ns, float(self._travel[row, col])
-                                           if self._inside(row, col) else math.inf, x, y):
+        if self._kept and self._stalled(observation.stamp_ns, float(self._travel[row, col])
+                                        if self._inside(row, col) else math.inf):
             decision = self._decide(
                 observation, DecisionMode.APPROACH_TARGET,
                 f"no way on to the {config.target} from here: another side", target)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 from pathlib import Path
 
@@ -125,60 +124,10 @@ def test_its_goal_zone_holds_only_cells_that_see_the_target() -> None:
     assert elsewhere.decision.mode is c.DecisionMode.APPROACH_TARGET  # not there yet
 
 
-def _walled_truth(block: np.ndarray, start: tuple[float, float]) -> GroundTruth:
-    """A 6 m x 4 m space, its free cells (where the robot's centre may be) all but ``block``, a
-    cup at (3.0, 2.0) seen from everywhere (no obstacle raster)."""
-    return GroundTruth(start=(start[0], start[1], 0.0), free=~block, origin=(0.0, 0.0),
-                       resolution=0.05, targets=((3.0, 2.0, 0.1, 0.1, 0.0),), success_radius_m=1.0)
-
-
-def _grid() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    xs = (np.arange(120) + 0.5) * 0.05
-    ys = (np.arange(80) + 0.5) * 0.05
-    gx, gy = np.meshgrid(xs, ys)
-    from objnav.policy.oracle import distance_to_box
-
-    return gx, gy, distance_to_box(gx, gy, (3.0, 2.0, 0.1, 0.1, 0.0))
-
-
-def _route(truth: GroundTruth, revision: SearchRevision) -> tuple[float, float]:
-    """The length of the oracle's path from the start and how far its end lies from the cup."""
-    from objnav.policy.oracle import OracleSearch, distance_to_box
-
-    oracle = OracleSearch(PolicyConfig(target="cup", ground_truth=truth, search_revision=revision),
-                          np.random.default_rng(0))
-    route = oracle.path(*truth.start[:2])
-    end = route[-1]
-    depth = float(distance_to_box(np.array([end[0]]), np.array([end[1]]), truth.targets[0])[0])
-    return sum(math.dist(a, b) for a, b in itertools.pairwise(route)), depth
-
-
-def test_from_given_up_kept_a_short_walk_to_the_radius_beats_a_walk_round_to_its_middle() -> None:
-    gx, gy, near = _grid()
-    # The cup's west side is reachable only 0.9 m from it or farther; its east side, deeper,
-    # only round a wall that ends 0.3 m short of the north wall.
-    block = ((near < 0.9) & (gx < 3.1)) | ((gx > 3.0) & (gx < 3.1) & (gy < 3.7))
-    truth = _walled_truth(block, (0.5, 2.0))
-    old_length, old_depth = _route(truth, SearchRevision.SIDES_NEAR)
-    assert old_length > 4.0 and old_depth <= 0.8  # round the wall, to 0.8 m of the cup
-    length, depth = _route(truth, SearchRevision.GIVEN_UP_KEPT)
-    assert length < 2.0 and depth <= 0.95
-
-
-def test_from_given_up_kept_it_stops_clear_of_the_radius_rim_where_it_can() -> None:
-    _, _, near = _grid()
-    # Nowhere nearer than 0.9 m to the cup (a bed round it): the old zone took the rim cells
-    # first, where a few centimetres of pose error lie outside the success radius.
-    truth = _walled_truth(near < 0.9, (0.5, 2.0))
-    _, old_depth = _route(truth, SearchRevision.SIDES_NEAR)
-    assert old_depth > 0.95
-    _, depth = _route(truth, SearchRevision.GIVEN_UP_KEPT)
-    assert depth <= 0.95
-
-
 def test_from_given_up_kept_a_drive_that_makes_no_progress_gives_the_zone_up() -> None:
-    _, _, near = _grid()
-    truth = _walled_truth(np.zeros_like(near, dtype=bool), (0.5, 2.0))
+    truth = GroundTruth(start=(0.5, 2.0, 0.0), free=np.ones((80, 120), dtype=bool),
+                        origin=(0.0, 0.0), resolution=0.05, targets=((3.0, 2.0, 0.1, 0.1, 0.0),),
+                        success_radius_m=1.0)
     decisions: dict[SearchRevision, list[str]] = {}
     for revision in (SearchRevision.SIDES_NEAR, SearchRevision.GIVEN_UP_KEPT):
         policy = make_policy(Strategy.ORACLE, PolicyConfig(
