@@ -31,6 +31,8 @@ class GroundTruth:
     success_radius_m: float
     # Cells under walls and furniture, on the same grid as ``free`` (what depth points hit).
     obstacles: npt.NDArray[np.bool_] | None = None
+    # The cells under walls alone (the same grid): a wall never holds the target up.
+    walls: npt.NDArray[np.bool_] | None = None
 
     def to_map(self, x: float, y: float) -> tuple[float, float]:
         sx, sy, yaw = self.start
@@ -68,7 +70,9 @@ class SearchRevision(IntEnum):
     # frontier (free cells beside unseen ones), not near any unknown cell (those behind every
     # wall), and nearer ones (3 m from the trail counts as new, travel discounts), and turns
     # round on arrival only where a frontier lies within reach; semantic-frontier with no
-    # frontier left makes those random moves, not turn-and-drive ones.
+    # frontier left makes those random moves, not turn-and-drive ones. The oracle's line of sight
+    # is blocked by every wall, and a drive to its goal zone that gains nothing for 10 s gives
+    # the zone up (objnav.policy.oracle).
     GIVEN_UP_KEPT = 3
 
 

@@ -50,6 +50,10 @@ FIT_MAX_TURN = 0.02
 # cells within GIVE_UP_M of the robot leave the zone.
 FACING_NS = 3_000_000_000
 GIVE_UP_M = 0.4
+# SearchRevision.GIVEN_UP_KEPT: walls block the line of sight (visible_cells' walls_block), and
+# driving to the zone STALL_NS without STALL_PROGRESS_S less travel time, the zone is given up.
+STALL_NS = 10_000_000_000
+STALL_PROGRESS_S = 0.2
 
 
 def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
@@ -64,19 +68,25 @@ def distance_to_box(gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
 
 
 def visible_cells(truth: GroundTruth, gx: npt.NDArray[np.float64], gy: npt.NDArray[np.float64],
-                  near: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+                  near: npt.NDArray[np.bool_], walls_block: bool = False) -> npt.NDArray[np.bool_]:
     """Which of the cells ``near`` (cell centres ``gx``, ``gy``) see a target: the line from the
     cell to the target's centre crosses no obstacle cell but those of the obstacles under or
-    touching the target (the table it stands on)."""
+    touching the target (the table it stands on). With ``walls_block`` (SearchRevision.
+    GIVEN_UP_KEPT) the walls are never among those: a bed that touches a wall made every wall
+    connected to it count as the bed, and cells in the next room "saw" a teddy bear on it."""
     seeing = np.zeros(near.shape, dtype=bool)
     if truth.obstacles is None or not near.any():
         return near.copy()
     res = truth.resolution
-    labels, _ = ndimage.label(truth.obstacles, structure=np.ones((3, 3), dtype=bool))
+    walls = truth.walls if walls_block and truth.walls is not None else None
+    labels, _ = ndimage.label(truth.obstacles if walls is None else truth.obstacles & ~walls,
+                              structure=np.ones((3, 3), dtype=bool))
     rows, cols = np.nonzero(near)
     for box in truth.targets:
         touching = truth.obstacles & (distance_to_box(gx, gy, box) <= res)
         support = np.isin(labels, np.unique(labels[touching]))
+        if walls is not None:
+            support &= labels > 0
         blocking = truth.obstacles & ~support
         cx, cy = box[0], box[1]
         x0, y0 = gx[rows, cols], gy[rows, cols]
@@ -157,6 +167,7 @@ class OracleSearch:
         self.truth = config.ground_truth
         self._rng = rng  # unused: the oracle is deterministic; kept for the common signature
         self._sides = config.search_revision >= SearchRevision.SIDES_FIRST
+        self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._excluded = np.zeros(self.truth.free.shape, dtype=bool)  # zone cells given up
         self._travel, self._zone = self._travel_time(self.truth)
         if not np.isfinite(self._travel).any():
@@ -167,6 +178,7 @@ class OracleSearch:
         self._started = False
         self._arrived = False
         self._facing_since: int | None = None
+        self._stall: tuple[int, float] | None = None  # since when, the least travel time since
 
     @property
     def name(self) -> str:
@@ -189,7 +201,8 @@ class OracleSearch:
         # keep MARGIN_M more than its radius off obstacles wherever the scene allows.
         zone = np.zeros_like(truth.free)
         passable = truth.free
-        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m) & ~self._excluded
+        seeing = (visible_cells(truth, gx, gy, near <= truth.success_radius_m, self._kept)
+                  & ~self._excluded
                   if self._sides else None)
         for sees in (seeing, None) if seeing is not None else (None,):
             for passable in (truth.free & (clearance > MARGIN_M), truth.free):
@@ -233,6 +246,23 @@ class OracleSearch:
         travel, zone = self._travel_time(t)
         if np.isfinite(travel).any():
             self._travel, self._zone, self._arrived = travel, zone, False
+        return True
+
+    def _stalled(self, stamp_ns: int, travel: float) -> bool:
+        """SearchRevision.GIVEN_UP_KEPT: driving to the zone STALL_NS without STALL_PROGRESS_S
+        less travel time (blocked on the way: a gap the pose error makes too narrow), the zone
+        is given up (True) and the travel times computed again."""
+        if not math.isfinite(travel) or self._stall is None or travel < self._stall[1] - STALL_PROGRESS_S:
+            self._stall = (stamp_ns, travel) if math.isfinite(travel) else None
+            return False
+        if stamp_ns - self._stall[0] <= STALL_NS:
+            return False
+        self._stall = None
+        self._excluded |= self._zone
+        travel_time, zone = self._travel_time(self.truth)
+        if not np.isfinite(travel_time).any():
+            return False
+        self._travel, self._zone, self._arrived = travel_time, zone, False
         return True
 
     def _cell(self, x: float, y: float) -> tuple[int, int]:
@@ -331,6 +361,7 @@ class OracleSearch:
                     f"oracle: shortest path to the {config.target}, {length:.1f} m"
                     + ("" if math.isfinite(cost) else " (start off the free space)"), target)
         if in_zone:
+            self._stall = None
             bearing = math.remainder(math.atan2(target[1] - y, target[0] - x) - yaw, 2 * math.pi)
             if not self._arrived:
                 self._arrived = True
@@ -346,6 +377,11 @@ class OracleSearch:
             self._facing_since = None
             turn = max(-config.max_angular_rps, min(config.max_angular_rps, 2.5 * bearing))
             return Action(Velocity(0.0, math.copysign(max(abs(turn), 0.3), bearing)), decision, plan)
+        if self._kept and self._stalled(observation.stamp_ns, float(self._travel[row, col])
+                                        if self._inside(row, col) else math.inf):
+            decision = self._decide(
+                observation, DecisionMode.APPROACH_TARGET,
+                f"no way on to the {config.target} from here: another side", target)
         waypoint = self._next_point(x, y)
         if waypoint is None:  # off the free space (pose error): back towards it
             return Action(Velocity(-0.1, 0.0), decision, plan)

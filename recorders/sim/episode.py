@@ -33,7 +33,7 @@ from objnav.world.robot import PlanarPose
 from objnav.world.scene import Scene, load_scene, resolve_scene
 from objnav.world.starts import sample_start, target_footprints
 from recorders.logwriter import Attachment, AttachmentKind, LogWriter, RunMetadata
-from recorders.sim.paths import shortest_path_length, spl
+from recorders.sim.paths import shortest_path_length, spl, wall_cells
 from recorders.sim.robot import Robot
 
 if TYPE_CHECKING:
@@ -158,7 +158,7 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
     finally:
         world.close()
     result.shortest_path_m = shortest_path_length(space, start.x, start.y, targets,
-                                                  config.success_radius_m)
+                                                  config.success_radius_m, wall_cells(scene, space))
     if writer is not None:
         writer.add_metadata(EPISODE_METADATA, result.metadata())
     return result
