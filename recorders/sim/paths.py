@@ -29,10 +29,7 @@ def shortest_path_length(space: FreeSpace, x: float, y: float, targets: list[Rec
     gx, gy = np.meshgrid(xs, ys)
     goal = np.zeros(space.free.shape, dtype=bool)
     for rect in targets:
-        lx, ly = gx - rect.cx, gy - rect.cy
-        cos, sin = math.cos(rect.yaw), math.sin(rect.yaw)
-        u, v = np.abs(cos * lx + sin * ly) - rect.sx / 2, np.abs(-sin * lx + cos * ly) - rect.sy / 2
-        within = space.free & (np.hypot(np.maximum(u, 0), np.maximum(v, 0)) <= success_radius)
+        within = space.free & (_distance_to(rect, gx, gy) <= success_radius)
         if walls is not None:
             within &= _unwalled(space, walls, gx, gy, within, rect)
         goal |= within
@@ -50,6 +47,15 @@ def shortest_path_length(space: FreeSpace, x: float, y: float, targets: list[Rec
     return float(value)
 
 
+def _distance_to(rect: Rect, gx: npt.NDArray[np.float64],
+                 gy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Each point's distance (m) from ``rect``'s footprint, 0 inside it."""
+    lx, ly = gx - rect.cx, gy - rect.cy
+    cos, sin = math.cos(rect.yaw), math.sin(rect.yaw)
+    u, v = np.abs(cos * lx + sin * ly) - rect.sx / 2, np.abs(-sin * lx + cos * ly) - rect.sy / 2
+    return np.asarray(np.hypot(np.maximum(u, 0), np.maximum(v, 0)))
+
+
 def wall_cells(scene: Scene, space: FreeSpace) -> npt.NDArray[np.bool_]:
     """The cells under the scene's walls, on the free space's grid (``shortest_path_length``'s
     ``walls``)."""
@@ -63,10 +69,7 @@ def _unwalled(space: FreeSpace, walls: npt.NDArray[np.bool_], gx: npt.NDArray[np
     """Which of ``cells`` have a line to ``rect``'s centre crossing no wall cell (those within a
     cell of the target left out: a target against a wall)."""
     res = space.resolution
-    lx, ly = gx - rect.cx, gy - rect.cy
-    cos, sin = math.cos(rect.yaw), math.sin(rect.yaw)
-    u, v = np.abs(cos * lx + sin * ly) - rect.sx / 2, np.abs(-sin * lx + cos * ly) - rect.sy / 2
-    blocking = walls & (np.hypot(np.maximum(u, 0), np.maximum(v, 0)) > res)
+    blocking = walls & (_distance_to(rect, gx, gy) > res)
     rows, cols = np.nonzero(cells)
     clear = np.zeros(cells.shape, dtype=bool)
     if not len(rows):
