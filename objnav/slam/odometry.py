@@ -465,7 +465,7 @@ class RgbdOdometry:
         inliers = 0 if inlier_index is None else len(inlier_index)
         if not ok or inliers < config.min_inliers:
             return _Fix(matches, None, inliers, None)
-        chosen = inlier_index.reshape(-1)
+        chosen = np.asarray(inlier_index, dtype=np.intp).reshape(-1)
         refined = cv2.solvePnPRefineLM(object_points[chosen], image_points[chosen], camera,
                                        None, rvec, tvec)
         camera_from_map = np.eye(4)
