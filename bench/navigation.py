@@ -1,13 +1,19 @@
 """`objnav bench nav`: the paper's protocol (Table 2) — every strategy and target over seeded
 trials, each episode recorded, evaluated from its log, and tabulated next to the paper's
 numbers; one row per episode for CSV or Parquet, and a picture of the trajectories per strategy
-(the paper's Figure 11)."""
+(the paper's Figure 11).
+
+Variants (``--variant NAME:KEY=VALUE,...``, ``--loops map,odometry``) run every episode once
+per variant from the same start, each variant's settings after the common ones, its logs and
+pictures in ``out_dir/NAME``; the report then sets the variants side by side per strategy and
+says whether the first is no lower than each other on success and SPL."""
 
 from __future__ import annotations
 
 import csv
 import io
 import math
+import re
 import statistics
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -51,9 +57,53 @@ TRAJECTORY_STRIDE = 5
 
 ROW_COLUMNS = ("scene", "strategy", "target", "trial", "seed", "success", "time_s", "distance_m",
                "shortest_m", "spl", "soft_spl", "distance_to_goal_m", "cause", "target_seen",
-               "decisions", "saved_frames", "slam_ate_m", "odom_ate_m", "settings", "log")
+               "decisions", "saved_frames", "slam_ate_m", "odom_ate_m", "settings", "log",
+               "variant")
 # Settings the benchmark gives each episode itself (its flags name them).
 TRIAL_KEYS = ("scene", "target", "strategy", "seed", "max_time_s")
+# A variant's name is a folder of out_dir and a label in the tables: short, no spaces.
+VARIANT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,31}")
+# Folders of out_dir the benchmark writes itself (the generated scenes).
+RESERVED_VARIANT_NAMES = ("scenes",)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Settings applied after the common ones to every episode, whose logs and pictures go to
+    out_dir/name."""
+
+    name: str
+    settings: tuple[tuple[str, str], ...] = ()
+
+
+# --loops: the policy on the SLAM pose and the /map grid, and on the wheel odometry.
+LOOPS: dict[str, Variant] = {
+    "map": Variant("map", (("policy_on_map", "true"),)),
+    "odometry": Variant("odometry", (("policy_on_map", "false"),)),
+}
+BOTH_LOOPS = "both"
+
+
+def variant_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a variant; None when it can."""
+    if not VARIANT_NAME.fullmatch(name):
+        return (f"variant name {name!r}: 1 to 32 letters, digits, - and _, starting with a "
+                "letter or digit")
+    if name in RESERVED_VARIANT_NAMES:
+        return f"variant name {name!r}: {name}/ in --out-dir holds the generated scenes"
+    return None
+
+
+def parse_loops(text: str) -> tuple[Variant, ...]:
+    """--loops: ``both`` (map, then odometry) or a comma-separated list of map and odometry."""
+    names = tuple(LOOPS) if text.strip() == BOTH_LOOPS else parse_list(text, "--loops")
+    unknown = [n for n in names if n not in LOOPS]
+    if unknown:
+        raise ReplayError(f"--loops: unknown loop {unknown[0]!r} (known: {', '.join(LOOPS)}, "
+                          f"or {BOTH_LOOPS})")
+    if len(set(names)) != len(names):
+        raise ReplayError(f"--loops {text!r}: a loop named twice")
+    return tuple(LOOPS[n] for n in names)
 
 
 @dataclass(frozen=True)
@@ -71,8 +121,10 @@ class Trial:
     max_time_s: float
     scene: str = DEFAULT_SCENE
     scene_label: str = DEFAULT_SCENE
-    # --set KEY=VALUE settings applied to the episode's configuration, in order.
+    # --set KEY=VALUE settings applied to the episode's configuration, in order (the common
+    # ones, then the variant's).
     settings: tuple[tuple[str, str], ...] = ()
+    variant: str = ""  # the variant's name; empty without variants
 
 
 @dataclass(frozen=True)
@@ -110,7 +162,7 @@ class TrialResult:
                 "cause": self.cause or None, "target_seen": self.target_seen, "decisions": self.decisions,
                 "saved_frames": self.saved_frames, "slam_ate_m": num(self.slam_ate_m),
                 "odom_ate_m": num(self.odom_ate_m), "settings": describe_settings(t.settings) or None,
-                "log": t.log}
+                "log": t.log, "variant": t.variant or None}
 
 
 @dataclass(frozen=True)
@@ -130,12 +182,25 @@ class NavBenchConfig:
     engine: BatchEngine = BatchEngine.PROCESS
     # --set KEY=VALUE settings applied to every episode's configuration, in order.
     settings: tuple[tuple[str, str], ...] = ()
+    # Every episode runs once per variant (none: once, with the common settings alone).
+    variants: tuple[Variant, ...] = ()
 
     def __post_init__(self) -> None:
-        for key, value in self.settings:
-            if key.partition(".")[0] in TRIAL_KEYS:
-                raise ReplayError(f"--set {key}={value}: the benchmark sets {key} per episode "
-                                  "(--strategies, --targets, --scenes, --trials, --max-time)")
+        for flag, settings in [("--set", self.settings)] + [
+                (f"--variant {v.name}:", v.settings) for v in self.variants]:
+            for key, value in settings:
+                if key.partition(".")[0] in TRIAL_KEYS:
+                    raise ReplayError(f"{flag} {key}={value}: the benchmark sets {key} per "
+                                      "episode (--strategies, --targets, --scenes, --trials, "
+                                      "--max-time)")
+        names = [v.name for v in self.variants]
+        for name in names:
+            problem = variant_name_problem(name)
+            if problem is not None:
+                raise ReplayError(problem)
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ReplayError(f"variant {twice[0]!r} given twice")
         unknown = [s for s in self.strategies if s not in STRATEGIES]
         if unknown:
             raise ReplayError(f"unknown strategy {unknown[0]!r} (known: {', '.join(STRATEGIES)})")
@@ -315,18 +380,30 @@ def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, st
         present = _targets_in(ready)
         skipped += [(scene.label, t) for t in config.targets if t not in present]
         prefix = "" if len(config.scenes) == 1 else f"{scene.label}-"
-        jobs += [Trial(s, t, seed, str(config.out_dir / f"{prefix}{s}-{t.replace(' ', '_')}-{seed}.mcap"),
-                       config.max_time_s, ready.scene, scene.label, config.settings)
+        # The variants of one episode next to each other: the same seed, so the same start.
+        jobs += [Trial(s, t, seed, str(folder / f"{prefix}{s}-{t.replace(' ', '_')}-{seed}.mcap"),
+                       config.max_time_s, ready.scene, scene.label, settings, name)
                  for s in config.strategies for t in config.targets if t in present
-                 for seed in range(config.trials)]
+                 for seed in range(config.trials)
+                 for name, folder, settings in _variant_runs(config)]
     if not jobs:
         raise ReplayError(f"no scene has any of the targets {', '.join(config.targets)}")
     return jobs, skipped
 
 
+def _variant_runs(config: NavBenchConfig) -> list[tuple[str, Path, tuple[tuple[str, str], ...]]]:
+    """(name, folder, settings) of each variant; without variants, one unnamed in out_dir."""
+    if not config.variants:
+        return [("", config.out_dir, config.settings)]
+    return [(v.name, config.out_dir / v.name, config.settings + v.settings)
+            for v in config.variants]
+
+
 def run_nav_bench(config: NavBenchConfig,
                   progress: Callable[[int], None] | None = None) -> NavBenchResult:
     config.out_dir.mkdir(parents=True, exist_ok=True)
+    for _, folder, _ in _variant_runs(config):
+        folder.mkdir(exist_ok=True)
     planned, skipped = plan_trials(config)
     done: dict[int, TrialResult] = {}
     if config.resume:
@@ -353,7 +430,7 @@ def check_bench_outputs(config: NavBenchConfig, planned: Sequence[Trial],
     it records again the episodes whose logs it cannot reuse, and redraws its pictures)."""
     from objnav.outputs import OutputError, check_outputs
 
-    pictures = [config.out_dir / name for name in sorted({figure_name(t) for t in planned})]
+    pictures = sorted({figure_path(t, config.out_dir) for t in planned})
     replace = config.overwrite or config.resume
     try:
         check_outputs([Path(job.log) for job in jobs], overwrite=replace)
@@ -544,6 +621,161 @@ def verdicts(results: Sequence[TrialResult], max_time_s: float) -> list[str]:
     return lines
 
 
+# --- variants side by side -------------------------------------------------------------------
+
+def _variant_order(results: Sequence[TrialResult]) -> list[str]:
+    """The variants' names in the order the benchmark was given them (its rows are in it)."""
+    return list(dict.fromkeys(r.trial.variant for r in results))
+
+
+@dataclass(frozen=True)
+class VariantStats:
+    """One strategy under one variant, over every target and scene."""
+
+    variant: str
+    episodes: int
+    successes: int
+    spl: float
+    # Median from first sighting to success over the episodes that have one; nan when none.
+    median_sighting_s: float
+    # (mean, largest) ATE RMSE over the episodes that have one; None when none does.
+    slam_ate_m: tuple[float, float] | None
+    odom_ate_m: tuple[float, float] | None
+
+    def to_json(self) -> dict[str, object]:
+        def num(v: float) -> float | None:
+            return round(v, 4) if math.isfinite(v) else None
+
+        def pair(v: tuple[float, float] | None) -> dict[str, float | None] | None:
+            return None if v is None else {"mean": num(v[0]), "max": num(v[1])}
+
+        return {"variant": self.variant, "episodes": self.episodes, "successes": self.successes,
+                "success": num(self.successes / self.episodes), "spl": num(self.spl),
+                "median_sighting_to_success_s": num(self.median_sighting_s),
+                "slam_ate_m": pair(self.slam_ate_m), "odom_ate_m": pair(self.odom_ate_m)}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One strategy under every variant; the first is the one the others are measured against."""
+
+    strategy: str
+    stats: tuple[VariantStats, ...]
+
+    def no_lower(self, other: VariantStats) -> bool:
+        """Whether the first variant's success rate and SPL are no lower than ``other``'s."""
+        first = self.stats[0]
+        return (first.successes * other.episodes >= other.successes * first.episodes
+                and first.spl >= other.spl)
+
+    def to_json(self) -> dict[str, object]:
+        first = self.stats[0]
+        return {"strategy": self.strategy, "variants": [v.to_json() for v in self.stats],
+                "against": [{"variant": other.variant, "no_lower": self.no_lower(other),
+                             "success_drop": first.successes - other.successes}
+                            for other in self.stats[1:]]}
+
+
+def _pair(values: Sequence[float]) -> tuple[float, float] | None:
+    finite = [v for v in values if math.isfinite(v)]
+    return (_mean(finite), max(finite)) if finite else None
+
+
+def _stats(variant: str, rows: Sequence[TrialResult]) -> VariantStats:
+    sightings = [r.sighting_to_success_s for r in rows if math.isfinite(r.sighting_to_success_s)]
+    return VariantStats(variant, len(rows), sum(r.success for r in rows),
+                        _mean([r.spl for r in rows]),
+                        statistics.median(sightings) if sightings else math.nan,
+                        _pair([r.slam_ate_m for r in rows]), _pair([r.odom_ate_m for r in rows]))
+
+
+def comparisons(results: Sequence[TrialResult]) -> list[Comparison]:
+    """Per strategy run, its numbers under each variant (in the variants' order)."""
+    names = _variant_order(results)
+    out = []
+    for strategy in STRATEGIES:
+        rows = [r for r in results if r.trial.strategy == strategy]
+        if rows:
+            out.append(Comparison(strategy, tuple(
+                _stats(name, [r for r in rows if r.trial.variant == name]) for name in names)))
+    return out
+
+
+def _seconds_text(value: float) -> str:
+    return "—" if math.isnan(value) else f"{value:.1f}"
+
+
+def _ate_text(value: tuple[float, float] | None) -> str:
+    return "—" if value is None else f"{value[0]:.3f} / {value[1]:.3f}"
+
+
+def side_by_side(results: Sequence[TrialResult]) -> str:
+    """Per strategy, the variants next to each other: episodes, success, SPL, the median from
+    first sighting to success, and the ATE RMSE (mean / largest) of the SLAM pose and of the
+    wheel odometry."""
+    names = _variant_order(results)
+    label = " / ".join(names)
+    lines = [f"| strategy | episodes | success: {label} | SPL: {label} "
+             f"| median sighting to success (s): {label} "
+             f"| SLAM ATE mean / max (m): {' — '.join(names)} "
+             f"| odometry ATE mean / max (m): {' — '.join(names)} |",
+             "|---|---|---|---|---|---|---|"]
+    for c in comparisons(results):
+        counts = sorted({v.episodes for v in c.stats})
+        lines.append(
+            f"| {c.strategy} | {' / '.join(str(n) for n in counts)} "
+            f"| {' / '.join(f'{v.successes}/{v.episodes}' for v in c.stats)} "
+            f"| {' / '.join(f'{v.spl:.3f}' for v in c.stats)} "
+            f"| {' / '.join(_seconds_text(v.median_sighting_s) for v in c.stats)} "
+            f"| {' — '.join(_ate_text(v.slam_ate_m) for v in c.stats)} "
+            f"| {' — '.join(_ate_text(v.odom_ate_m) for v in c.stats)} |")
+    return "\n".join(lines)
+
+
+def variant_verdicts(results: Sequence[TrialResult]) -> list[str]:
+    """Per strategy and each variant after the first: whether the first's success and SPL are
+    no lower, and by how many episodes success drops from the first to it."""
+    lines = []
+    for c in comparisons(results):
+        first = c.stats[0]
+        for other in c.stats[1:]:
+            drop = first.successes - other.successes
+            lines.append(f"{first.variant} no lower than {other.variant} on success and SPL "
+                         f"for {c.strategy}: {'yes' if c.no_lower(other) else 'no'} (success "
+                         f"{first.successes}/{first.episodes} against {other.successes}/"
+                         f"{other.episodes}, a drop of {drop}; SPL {first.spl:.3f} against "
+                         f"{other.spl:.3f})")
+    return lines
+
+
+def all_verdicts(results: Sequence[TrialResult], max_time_s: float) -> list[str]:
+    """The paper's verdicts (per variant, each line led by its name), then the variants'."""
+    names = _variant_order(results)
+    if names == [""]:
+        return verdicts(results, max_time_s)
+    lines = [f"{name}: {line}" for name in names
+             for line in verdicts([r for r in results if r.trial.variant == name], max_time_s)]
+    return lines + variant_verdicts(results)
+
+
+def report(results: Sequence[TrialResult], max_time_s: float) -> str:
+    """What the command prints (ending in a newline): Table 2 and the summary (per variant,
+    under its name), the variants side by side, and the verdicts."""
+    names = _variant_order(results)
+    if names == [""]:
+        parts = [table(results, max_time_s), summary(results)]
+    else:
+        parts = []
+        for name in names:
+            rows = [r for r in results if r.trial.variant == name]
+            parts += [f"## {name}", table(rows, max_time_s), summary(rows)]
+        parts += [f"## {' against '.join(names)}, from the same starts", side_by_side(results)]
+    # Blocks apart by a blank line, the verdicts' lines after the last one (as printed
+    # before variants came: a blank line even when there are no verdicts).
+    return "\n\n".join(parts) + "\n\n" + "".join(f"{line}\n" for line in
+                                                  all_verdicts(results, max_time_s))
+
+
 # --- per-episode rows -------------------------------------------------------------------------
 
 def write_csv(results: Sequence[TrialResult], path: Path, *, overwrite: bool = False) -> None:
@@ -569,7 +801,7 @@ def write_parquet(results: Sequence[TrialResult], path: Path, *, overwrite: bool
               "soft_spl": pl.Float64, "distance_to_goal_m": pl.Float64, "cause": pl.String,
               "target_seen": pl.Boolean, "decisions": pl.Int64, "saved_frames": pl.Int64,
               "slam_ate_m": pl.Float64, "odom_ate_m": pl.Float64, "settings": pl.String,
-              "log": pl.String}
+              "log": pl.String, "variant": pl.String}
     frame = pl.DataFrame([r.row() for r in results], schema=schema)
     with atomic_output(path, overwrite=overwrite) as stream:
         frame.write_parquet(stream)
@@ -581,24 +813,31 @@ def figure_name(trial: Trial) -> str:
     return f"trajectories-{trial.scene_label}-{trial.strategy}.png"
 
 
+def figure_path(trial: Trial, out_dir: Path) -> Path:
+    """Where the trial's picture goes: out_dir, or its variant's folder there."""
+    return (out_dir / trial.variant if trial.variant else out_dir) / figure_name(trial)
+
+
 def write_figures(results: Sequence[TrialResult], out_dir: Path) -> list[Path]:
     """One PNG per scene and strategy: a floor plan per target with every trial's path (green
     when it succeeded, red when not), the starts as dots and the targets as stars."""
     from objnav.world.scene import load_scene, resolve_scene
 
     written = []
-    by: dict[tuple[str, str, str], list[TrialResult]] = {}
+    by: dict[tuple[str, str, str, str], list[TrialResult]] = {}
     for r in results:
-        by.setdefault((r.trial.scene_label, r.trial.scene, r.trial.strategy), []).append(r)
-    for (_, scene_name, strategy), rows in sorted(by.items()):
+        by.setdefault((r.trial.variant, r.trial.scene_label, r.trial.scene, r.trial.strategy),
+                      []).append(r)
+    for (variant, _, scene_name, strategy), rows in sorted(by.items(), key=lambda kv: (
+            _variant_order(results).index(kv[0][0]), kv[0][1:])):
         scene = load_scene(resolve_scene(scene_name))
-        path = out_dir / figure_name(rows[0].trial)
-        _figure(scene, strategy, rows, path)
+        path = figure_path(rows[0].trial, out_dir)
+        _figure(scene, strategy if not variant else f"{strategy} ({variant})", rows, path)
         written.append(path)
     return written
 
 
-def _figure(scene: Scene, strategy: str, rows: Sequence[TrialResult], path: Path) -> None:
+def _figure(scene: Scene, title: str, rows: Sequence[TrialResult], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -643,14 +882,17 @@ def _figure(scene: Scene, strategy: str, rows: Sequence[TrialResult], path: Path
         axes.set_ylim(y0 - 0.3, y1 + 0.3)
         axes.set_aspect("equal")
         axes.tick_params(labelsize=6)
-    figure.suptitle(f"{strategy} in {scene.name}", fontsize=9)
+    figure.suptitle(f"{title} in {scene.name}", fontsize=9)
     figure.tight_layout()
     with atomic_output(path, overwrite=True) as stream:
         figure.savefig(stream, format="png")
     plt.close(figure)
 
 
-__all__ = ["DEFAULT_MODEL", "ENGINES", "GENERATED_FIRST_SEED", "PAPER_TABLE_2", "STRATEGIES",
-           "TARGETS", "BenchScene", "NavBenchConfig", "NavBenchResult", "Trial", "TrialResult",
-           "parse_list", "parse_scenes", "plan_trials", "run_nav_bench", "summary", "table",
-           "training_seeds", "verdicts", "write_csv", "write_figures", "write_parquet"]
+__all__ = ["BOTH_LOOPS", "DEFAULT_MODEL", "ENGINES", "GENERATED_FIRST_SEED", "LOOPS",
+           "PAPER_TABLE_2", "STRATEGIES", "TARGETS", "BenchScene", "Comparison", "NavBenchConfig",
+           "NavBenchResult", "Trial", "TrialResult", "Variant", "VariantStats", "all_verdicts",
+           "comparisons", "figure_path", "parse_list", "parse_loops", "parse_scenes",
+           "plan_trials", "report", "run_nav_bench", "side_by_side", "summary", "table",
+           "training_seeds", "variant_name_problem", "variant_verdicts", "verdicts", "write_csv",
+           "write_figures", "write_parquet"]

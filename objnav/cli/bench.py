@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from objnav.cli import format as fmt
 from objnav.cli import slam_bench
@@ -19,7 +20,16 @@ from objnav.cli.args import (
     target_list,
     workers,
 )
-from objnav.cli.sim import add_setting_arguments, settings_of
+from objnav.cli.sim import add_setting_arguments, setting, settings_of
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from bench.navigation import Variant
+
+# The settings bench nav gives each episode itself, with the flags that set them.
+NAV_RESERVED = {"scene": "--scenes", "target": "--targets", "strategy": "--strategies",
+                "seed": "--trials", "max_time_s": "--max-time"}
 
 
 def register(commands: Commands) -> None:
@@ -96,7 +106,11 @@ def register(commands: Commands) -> None:
                     "semantic on SPL. A PNG of the trajectories per strategy goes to --out-dir. "
                     "Episodes run on --workers processes, or as Ray tasks (--engine ray: the "
                     "cluster RAY_ADDRESS names, else a local one of --workers CPUs; on a cluster "
-                    "--out-dir must be a folder every node sees), with the same rows either way.")
+                    "--out-dir must be a folder every node sees), with the same rows either way. "
+                    "With --variant or --loops every episode runs once per variant from the "
+                    "same start, its logs and pictures in --out-dir/NAME, and the report adds "
+                    "the variants side by side per strategy and whether the first one's success "
+                    "and SPL are no lower than each other's.")
     nav.add_argument("--strategies", default="random,traversal,semantic,semantic-frontier,oracle",
                      metavar="A,B", help="comma-separated strategies")
     nav.add_argument("--targets", type=target_list, default="cup,keyboard,teddy bear,mouse",
@@ -111,9 +125,19 @@ def register(commands: Commands) -> None:
                      help="seeded random starts per strategy, target and scene")
     nav.add_argument("--max-time", type=duration, default=300.0, metavar="S",
                      help="episode limit in sim seconds (a timeout counts this time)")
-    add_setting_arguments(nav, {"scene": "--scenes", "target": "--targets",
-                                "strategy": "--strategies", "seed": "--trials",
-                                "max_time_s": "--max-time"})
+    add_setting_arguments(nav, NAV_RESERVED)
+    nav.add_argument("--variant", type=variant, action=_AddVariants, default=[], dest="variants",
+                     metavar="NAME:KEY=VALUE,...",
+                     help="run every episode once more from the same start with these settings "
+                          "after the common --set ones (repeatable; NAME labels its rows and its "
+                          "folder in --out-dir, e.g. odometry:policy_on_map=false); the report "
+                          "sets the variants side by side and says whether the first one's "
+                          "success and SPL are no lower than each other's")
+    nav.add_argument("--loops", type=loops, action=_AddVariants, dest="variants",
+                     metavar="map,odometry|both",
+                     help="the policy on the map and on the wheel odometry as variants: map is "
+                          "map:policy_on_map=true, odometry is odometry:policy_on_map=false, "
+                          "both is map,odometry")
     nav.add_argument("--workers", type=workers, default=os.cpu_count() or 1, metavar="N",
                      help="processes for the episodes, never more than there are episodes "
                           "(default: the number of CPUs)")
@@ -137,6 +161,51 @@ def register(commands: Commands) -> None:
                           "(and record the others again, replacing their logs)")
     add_json_argument(nav, "the per-episode rows and the verdicts")
     nav.set_defaults(run=run_nav)
+
+
+def variant(value: str) -> Variant:
+    """--variant NAME:KEY=VALUE[,KEY=VALUE...] (NAME alone or NAME: adds no settings), each
+    setting checked as --set's."""
+    from bench.navigation import Variant, variant_name_problem
+
+    name, _, rest = value.partition(":")
+    problem = variant_name_problem(name.strip())
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{value!r}: {problem}")
+    settings = []
+    for part in rest.split(",") if rest.strip() else []:
+        key, text = setting(part)
+        flag = NAV_RESERVED.get(key.partition(".")[0])
+        if flag is not None:
+            raise argparse.ArgumentTypeError(f"{value!r}: {key}: set by {flag}, not --variant")
+        settings.append((key, text))
+    return Variant(name.strip(), tuple(settings))
+
+
+variant.__name__ = "NAME:KEY=VALUE"
+
+
+def loops(value: str) -> tuple[Variant, ...]:
+    from bench.navigation import parse_loops
+    from replay.errors import ReplayError
+
+    try:
+        return parse_loops(value)
+    except ReplayError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("--loops: ")) from None
+
+
+class _AddVariants(argparse.Action):
+    """--variant and --loops add to one list, in the order given; a name only once."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: str | Sequence[Any] | None, option_string: str | None = None) -> None:
+        given = list(getattr(namespace, self.dest, None) or [])
+        for new in values if isinstance(values, tuple) else (values,):
+            if any(new.name == old.name for old in given):
+                raise argparse.ArgumentError(self, f"variant {new.name!r} given twice")
+            given.append(new)
+        setattr(namespace, self.dest, given)
 
 
 def run_log(args: argparse.Namespace) -> int:
@@ -180,13 +249,14 @@ def run_nav(args: argparse.Namespace) -> int:
 
     from bench.navigation import (
         NavBenchConfig,
+        all_verdicts,
+        comparisons,
+        describe_settings,
         parse_list,
         parse_scenes,
         plan_trials,
+        report,
         run_nav_bench,
-        summary,
-        table,
-        verdicts,
         write_csv,
         write_parquet,
     )
@@ -197,7 +267,7 @@ def run_nav(args: argparse.Namespace) -> int:
         targets=parse_list(args.targets, "--targets"), trials=args.trials,
         out_dir=args.out_dir, workers=args.workers, max_time_s=args.max_time,
         scenes=parse_scenes(args.scenes, args.seed), resume=args.resume, overwrite=args.force,
-        engine=args.engine, settings=settings_of(args))
+        engine=args.engine, settings=settings_of(args), variants=tuple(args.variants))
     # Before hours of episodes, not after (the logs and pictures in --out-dir are checked once
     # --resume has found the episodes it reuses).
     check_outputs([args.csv, args.parquet], overwrite=args.force)
@@ -212,24 +282,24 @@ def run_nav(args: argparse.Namespace) -> int:
     if args.parquet is not None:
         write_parquet(outcome.results, args.parquet, overwrite=args.force)
     if args.json:
-        fmt.print_json({
+        document: dict[str, object] = {
             "rows": [r.row() for r in outcome.results],
             "skipped": [{"scene": scene, "target": target} for scene, target in skipped],
             "resumed": outcome.resumed, "settings": [f"{k}={v}" for k, v in config.settings],
-            "verdicts": verdicts(outcome.results, args.max_time),
+            "verdicts": all_verdicts(outcome.results, args.max_time),
             "csv": args.csv, "parquet": args.parquet, "figures": outcome.figures,
-            "out_dir": args.out_dir})
+            "out_dir": args.out_dir}
+        if config.variants:
+            document["variants"] = [{"name": v.name, "settings": describe_settings(v.settings)}
+                                    for v in config.variants]
+            document["comparison"] = [c.to_json() for c in comparisons(outcome.results)]
+        fmt.print_json(document)
         return 0
     if outcome.resumed:
         print(f"{outcome.resumed} of {len(jobs)} episodes evaluated from their logs in "
               f"{args.out_dir} (--resume)")
         print()
-    print(table(outcome.results, args.max_time))
-    print()
-    print(summary(outcome.results))
-    print()
-    for line in verdicts(outcome.results, args.max_time):
-        print(line)
+    print(report(outcome.results, args.max_time), end="")
     for rows in (args.csv, args.parquet):
         if rows is not None:
             print(f"rows: {rows}")
