@@ -264,3 +264,18 @@ def test_without_variants_the_report_and_rows_are_as_before() -> None:
         "decisions", "saved_frames", "slam_ate_m", "odom_ate_m", "settings", "log")
     assert ROW_COLUMNS[-1] == "variant" and results[0].row()["variant"] is None
     assert list(results[0].row()) == list(ROW_COLUMNS)
+
+
+def test_ray_runs_the_same_variants_as_the_process_pool(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    scene = write(tmp_path, ONE_ROOM, "box.toml")
+    for engine in ("process", "ray"):
+        assert main(["bench", "nav", "--strategies", "oracle", "--targets", "cup",
+                     "--trials", "1", "--workers", "1", "--scenes", str(scene),
+                     "--max-time", "4", "--engine", engine, "--loops", "both",
+                     "--out-dir", str(tmp_path / "runs"), "--csv", str(tmp_path / f"{engine}.csv"),
+                     *(["--force"] if engine == "ray" else [])]) == 0
+    capsys.readouterr()
+    pool, ray = ((tmp_path / f"{engine}.csv").read_text() for engine in ("process", "ray"))
+    assert pool == ray
+    assert [line.rsplit(",", 1)[1] for line in pool.splitlines()] == ["variant", "map", "odometry"]
