@@ -142,11 +142,12 @@ def test_variants_reach_their_episodes_from_the_same_start(
 
     scene = write(tmp_path, ONE_ROOM, "box.toml")
     runs = tmp_path / "runs"
-    code = main(["bench", "nav", "--strategies", "oracle", "--targets", "cup", "--trials", "1",
-                 "--scenes", str(scene), "--max-time", "4", "--workers", "1",
-                 "--odometry-noise", "2.5", "--loops", "both",
-                 "--variant", "noisy:robot.odom_error_scale=4,policy_on_map=false",
-                 "--out-dir", str(runs), "--csv", str(tmp_path / "rows.csv")])
+    command = ["bench", "nav", "--strategies", "oracle", "--targets", "cup", "--trials", "1",
+               "--scenes", str(scene), "--max-time", "4", "--workers", "1",
+               "--odometry-noise", "2.5", "--loops", "both",
+               "--variant", "noisy:robot.odom_error_scale=4,policy_on_map=false",
+               "--out-dir", str(runs)]
+    code = main([*command, "--csv", str(tmp_path / "rows.csv")])
     out = capsys.readouterr().out
     assert code == 0
     expected = {"map": (True, 2.5), "odometry": (False, 2.5), "noisy": (False, 4.0)}
@@ -174,6 +175,20 @@ def test_variants_reach_their_episodes_from_the_same_start(
     assert "map no lower than odometry on success and SPL for oracle:" in out
     assert "map no lower than noisy on success and SPL for oracle:" in out
     assert f"trajectories: {runs / 'odometry' / 'trajectories-box-oracle.png'}" in out
+    # Again with --resume: every variant's log reused; the JSON carries the comparison.
+    assert main([*command, "--resume", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["resumed"] == 3
+    assert [row["variant"] for row in document["rows"]] == ["map", "odometry", "noisy"]
+    assert document["variants"] == [
+        {"name": "map", "settings": "policy_on_map=true"},
+        {"name": "odometry", "settings": "policy_on_map=false"},
+        {"name": "noisy", "settings": "robot.odom_error_scale=4 policy_on_map=false"}]
+    [oracle] = document["comparison"]
+    assert oracle["strategy"] == "oracle"
+    assert [v["variant"] for v in oracle["variants"]] == ["map", "odometry", "noisy"]
+    assert [a["variant"] for a in oracle["against"]] == ["odometry", "noisy"]
+    assert document["verdicts"][-2].startswith("map no lower than odometry")
 
 
 def test_resume_goes_on_per_variant(tmp_path: Path) -> None:
