@@ -650,7 +650,8 @@ class VariantStats:
             return None if v is None else {"mean": num(v[0]), "max": num(v[1])}
 
         return {"variant": self.variant, "episodes": self.episodes, "successes": self.successes,
-                "success": num(self.successes / self.episodes), "spl": num(self.spl),
+                "success": num(self.successes / self.episodes) if self.episodes else None,
+                "spl": num(self.spl),
                 "median_sighting_to_success_s": num(self.median_sighting_s),
                 "slam_ate_m": pair(self.slam_ate_m), "odom_ate_m": pair(self.odom_ate_m)}
 
