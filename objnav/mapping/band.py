@@ -76,16 +76,12 @@ class BandVolume:
         step = res / 2
         first = np.floor(t_in / step).astype(np.intp)
         counts = np.maximum(0, np.ceil(t_out / step).astype(np.intp) - first)
-        ray = np.repeat(np.arange(len(reach), dtype=np.intp), counts)
-        offset = np.cumsum(counts) - counts
         # Positions in voxels: the origin's plus the sample's number times the step's.
-        number = (np.arange(len(ray)) - np.repeat(offset - first, counts)).astype(np.float32) + 0.5
+        number = sample_numbers(first, counts)
         start, pace = origin / res, unit * (step / res)
-        along = self._index([np.floor(start[k] + pace[ray, k].astype(np.float32) * number)
-                             .astype(np.int32) for k in range(3)], shape, window)
+        free = self._inside(sample_keys(start, pace, number, counts), shape, window)
         ends = self._index(list(keys.T.astype(np.int32)), shape, window)
         # The end voxel of a ray in range is a hit, and hits win: nothing to skip here.
-        free = along[along >= 0]
         missed = np.zeros(shape[0] * shape[1] * shape[2], dtype=bool)
         missed[free] = True
         hits = np.zeros_like(missed)
@@ -108,6 +104,26 @@ class BandVolume:
                   & (col >= 0) & (col < shape[2]))
         return np.where(inside, (layer * shape[1] + row) * shape[2] + col, -1).astype(np.int32)
 
+    def _inside(self, keys: list[npt.NDArray[np.int32]], shape: tuple[int, int, int],
+                window: tuple[int, int, int, int]) -> npt.NDArray[np.int32]:
+        """The flat indices of ``_index`` of the keys inside the window, in their order (the
+        keys' arrays are reused)."""
+        r0, _, c0, _ = window
+        cell = round(-self.grid.origin / self.grid.resolution)
+        layer, row, col = keys[2], keys[1], keys[0]
+        layer -= self.z0
+        row += cell - r0
+        col += cell - c0
+        # As unsigned, a negative index is over any bound: one test for both ends.
+        inside = layer.view(np.uint32) < shape[0]
+        inside &= row.view(np.uint32) < shape[1]
+        inside &= col.view(np.uint32) < shape[2]
+        layer *= shape[1]
+        layer += row
+        layer *= shape[2]
+        layer += col
+        return layer[inside]
+
     def project(self, window: tuple[int, int, int, int]
                 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
         """Occupied and free cells of ``window``: occupied where an observed voxel of the band
@@ -116,3 +132,36 @@ class BandVolume:
         known = self.known[:, r0:r1, c0:c1]
         occupied = np.asarray((known & (self.log_odds[:, r0:r1, c0:c1] >= 0)).any(axis=0))
         return occupied, np.asarray(known.any(axis=0) & ~occupied)
+
+
+def sample_numbers(first: npt.NDArray[np.intp], counts: npt.NDArray[np.intp]
+                   ) -> npt.NDArray[np.float32]:
+    """Ray by ray, the numbers first .. first + count - 1 of its samples, plus a half, as
+    float32: ``(np.arange(total) - np.repeat(offset - first, counts)).astype(np.float32) +
+    0.5`` (offset: where each ray's samples begin), in 32-bit integers (exact below 2^24,
+    float32's exact integers)."""
+    offset = np.cumsum(counts) - counts
+    number = np.arange(int(offset[-1] + counts[-1]) if len(counts) else 0, dtype=np.int32)
+    number -= np.repeat((offset - first).astype(np.int32), counts)
+    result = number.astype(np.float32)
+    result += np.float32(0.5)
+    return result
+
+
+def sample_keys(start: npt.NDArray[np.float64], pace: npt.NDArray[np.float64],
+                number: npt.NDArray[np.float32], counts: npt.NDArray[np.intp]
+                ) -> list[npt.NDArray[np.int32]]:
+    """Per axis k, the voxel index of every sample: ``np.floor(start[k] + pace[ray, k]
+    .astype(np.float32) * number).astype(np.int32)`` with ``ray`` each sample's ray
+    (``np.repeat(np.arange(rays), counts)``): the product in float32, the sum in float64, as
+    that expression rounds them; the per-ray paces repeated rather than gathered."""
+    keys = []
+    total = len(number)
+    scaled = np.empty(total, dtype=np.float32)
+    position = np.empty(total, dtype=np.float64)
+    for k in range(3):
+        np.multiply(np.repeat(pace[:, k].astype(np.float32), counts), number, out=scaled)
+        np.add(scaled, start[k], out=position)
+        np.floor(position, out=position)
+        keys.append(position.astype(np.int32))
+    return keys

@@ -10,7 +10,7 @@ import numpy as np
 
 from objnav.episode import EpisodeConfig, episode_brain
 from objnav.mapping import FREE, OCCUPIED, UNKNOWN, Mapper, MappingConfig
-from objnav.mapping.band import BandVolume
+from objnav.mapping.band import BandVolume, sample_keys, sample_numbers
 from objnav.mapping.grid import PassableGrid
 from objnav.mapping.voxel import voxel_down_sample
 from objnav.messages.convert import Intrinsics
@@ -97,3 +97,40 @@ def test_new_episodes_map_on_the_band_volume_and_old_configurations_on_the_leave
         mapper = episode_brain(config, {1: "cup"}).mapper
         assert mapper is not None and mapper.config.band_volume is band
         assert (mapper.band is not None) is band
+
+
+def test_the_samples_of_the_rays_are_numbered_and_placed_as_the_gathering_expression_did() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        rays = int(rng.integers(0, 300))
+        first = rng.integers(0, 50, rays).astype(np.intp)
+        counts = rng.integers(0, 140, rays).astype(np.intp)
+        ray = np.repeat(np.arange(rays, dtype=np.intp), counts)
+        offset = np.cumsum(counts) - counts
+        expected = (np.arange(len(ray)) - np.repeat(offset - first, counts)).astype(np.float32) + 0.5
+        number = sample_numbers(first, counts)
+        assert number.dtype == np.float32
+        np.testing.assert_array_equal(number, expected)
+        start = rng.uniform(-400.0, 400.0, 3)
+        unit = rng.normal(size=(rays, 3))
+        pace = unit / np.maximum(np.linalg.norm(unit, axis=1, keepdims=True), 1e-9) * 0.5
+        keys = sample_keys(start, pace, number, counts)
+        for k in range(3):
+            reference = np.floor(start[k] + pace[ray, k].astype(np.float32) * expected).astype(np.int32)
+            assert keys[k].dtype == np.int32
+            np.testing.assert_array_equal(keys[k], reference)
+
+
+def test_the_keys_inside_a_window_are_the_indexed_ones_that_are_not_minus_one() -> None:
+    rng = np.random.default_rng(12)
+    grid = PassableGrid(0.05, 10.0)
+    band = BandVolume(grid, 0.1, 1.0)
+    window = grid.window((-0.5, -1.5), (3.5, 1.5))
+    r0, r1, c0, c1 = window
+    shape = (band.z1 - band.z0, r1 - r0, c1 - c0)
+    keys = [rng.integers(-150, 150, 5000).astype(np.int32) for _ in range(2)]
+    keys.append(rng.integers(-5, 30, 5000).astype(np.int32))
+    indexed = band._index(keys, shape, window)
+    assert 0 < int((indexed >= 0).sum()) < len(indexed)
+    inside = band._inside([k.copy() for k in keys], shape, window)
+    np.testing.assert_array_equal(inside, indexed[indexed >= 0])
