@@ -465,7 +465,7 @@ class RgbdOdometry:
         inliers = 0 if inlier_index is None else len(inlier_index)
         if not ok or inliers < config.min_inliers:
             return _Fix(matches, None, inliers, None)
-        chosen = inlier_index.reshape(-1)
+        chosen = np.asarray(inlier_index, dtype=np.intp).reshape(-1)
         refined = cv2.solvePnPRefineLM(object_points[chosen], image_points[chosen], camera,
                                        None, rvec, tvec)
         camera_from_map = np.eye(4)
@@ -475,8 +475,8 @@ class RgbdOdometry:
             depth, usable = self._keypoint_depths(
                 _positions(keypoints)[found.query],
                 depth_mm)
-            sigma = np.array([_OCTAVE_SCALE ** max(0, keypoints[i].octave & 0xFF)
-                              for i in found.query], dtype=np.float64)
+            octaves = np.fromiter((k.octave for k in keypoints), dtype=np.int64, count=len(keypoints))
+            sigma = _OCTAVE_SIGMA[octaves[found.query] & 0xFF]
             camera_from_map, chosen = _refine(camera_from_map, object_points, image_points,
                                               np.where(usable, depth, np.nan), sigma, intrinsics,
                                               error_px, config, position_prior)
@@ -675,6 +675,8 @@ class _Fix:
 
 _NO_FIX = _Fix(0, None, 0, None)
 _OCTAVE_SCALE = 1.2  # ORB's pyramid scale: a keypoint's position is good to this power of its level
+# That power for each level a KeyPoint.octave's low byte can name, as Python's float power gives it.
+_OCTAVE_SIGMA = np.array([_OCTAVE_SCALE ** level for level in range(256)], dtype=np.float64)
 # Huber thresholds of the whitened residual (chi-square 95 % at 2 and 3 degrees of freedom).
 _HUBER_PIXEL = math.sqrt(5.991)
 _HUBER_PIXEL_DEPTH = math.sqrt(7.815)
@@ -723,39 +725,47 @@ def _refine(camera_from_map: Matrix, object_points: npt.NDArray[np.float64],
         points, pixels = object_points[chosen], image_points[chosen]
         sigma, measured, known = sigma_px[chosen], depth_m[chosen], has_depth[chosen]
         measured_sigma = depth_sigma[chosen]
+        # What the iterations share: the depth residual's terms and the Huber thresholds.
+        measured_or_zero = np.where(known, measured, 0.0)
+        depth_scale = np.where(known, 1.0 / measured_sigma, 0.0)[:, None]
+        threshold = np.where(known, _HUBER_PIXEL_DEPTH, _HUBER_PIXEL)
+        n = len(points)
         for _ in range(config.refine_iterations):
             optical = transform_points(pose, points)
             x, y, z = optical[:, 0], optical[:, 1], np.maximum(optical[:, 2], 1e-3)
-            ru = (fx * x / z + intrinsics.cx - pixels[:, 0]) / sigma
-            rv = (fy * y / z + intrinsics.cy - pixels[:, 1]) / sigma
-            rz = np.where(known, (z - np.where(known, measured, 0.0)) / measured_sigma, 0.0)
+            # Each product once, in the order the expressions written out multiply it (-fx * x
+            # is -(fx * x) to the bit: a negation rounds nothing).
+            fx_x, fy_y, fy_x = fx * x, fy * y, fy * x
+            squared = z * z
+            ru = (fx_x / z + intrinsics.cx - pixels[:, 0]) / sigma
+            rv = (fy_y / z + intrinsics.cy - pixels[:, 1]) / sigma
+            rz = np.where(known, (z - measured_or_zero) / measured_sigma, 0.0)
             norm = np.sqrt(ru * ru + rv * rv + rz * rz)
-            threshold = np.where(known, _HUBER_PIXEL_DEPTH, _HUBER_PIXEL)
             weight = np.where(norm <= threshold, 1.0, threshold / np.maximum(norm, 1e-12))
-            n = len(points)
             # Jacobians of the residuals in a left perturbation (translation, rotation).
             ju = np.zeros((n, 6))
             jv = np.zeros((n, 6))
             jz = np.zeros((n, 6))
             ju[:, 0] = fx / z
-            ju[:, 2] = -fx * x / (z * z)
-            ju[:, 3] = -fx * x * y / (z * z)
-            ju[:, 4] = fx * (1.0 + x * x / (z * z))
+            ju[:, 2] = -fx_x / squared
+            ju[:, 3] = -fx_x * y / squared
+            ju[:, 4] = fx * (1.0 + x * x / squared)
             ju[:, 5] = -fx * y / z
             jv[:, 1] = fy / z
-            jv[:, 2] = -fy * y / (z * z)
-            jv[:, 3] = -fy * (1.0 + y * y / (z * z))
-            jv[:, 4] = fy * x * y / (z * z)
-            jv[:, 5] = fy * x / z
+            jv[:, 2] = -fy_y / squared
+            jv[:, 3] = -fy * (1.0 + y * y / squared)
+            jv[:, 4] = fy_x * y / squared
+            jv[:, 5] = fy_x / z
             jz[:, 2] = 1.0
             jz[:, 3] = y
             jz[:, 4] = -x
             ju /= sigma[:, None]
             jv /= sigma[:, None]
-            jz *= np.where(known, 1.0 / measured_sigma, 0.0)[:, None]
+            jz *= depth_scale
             w = weight[:, None]
-            hessian = (ju * w).T @ ju + (jv * w).T @ jv + (jz * w).T @ jz
-            gradient = (ju * w).T @ ru + (jv * w).T @ rv + (jz * w).T @ rz
+            ju_w, jv_w, jz_w = ju * w, jv * w, jz * w
+            hessian = ju_w.T @ ju + jv_w.T @ jv + jz_w.T @ jz
+            gradient = ju_w.T @ ru + jv_w.T @ rv + jz_w.T @ rz
             if position_prior is not None:
                 # The predicted camera's centre in this camera's frame: zero where they agree,
                 # whatever the two orientations.
