@@ -137,3 +137,13 @@ def test_the_odometry_calibration_learns_the_wheels_scale() -> None:
     for _ in range(20):
         calibration.observe(planar(0.0, 0.0, 0.5), planar(0.0, 0.0, 1.5), config)
     assert calibration.scales(config)[1] == config.calibration_bounds[1]  # bounded
+
+
+def test_the_keypoint_scales_are_the_powers_of_the_octave_written_out() -> None:
+    from objnav.slam.odometry import _OCTAVE_SCALE, _OCTAVE_SIGMA
+
+    # What the refinement's whitening read per keypoint before the table: a float power of
+    # the octave's low byte; the table must give it to the bit.
+    octaves = np.array([0, 1, 2, 3, 7, 255, 256 + 3, -1], dtype=np.int64)
+    expected = [_OCTAVE_SCALE ** max(0, int(o) & 0xFF) for o in octaves]
+    assert _OCTAVE_SIGMA[octaves & 0xFF].tolist() == expected
