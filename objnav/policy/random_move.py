@@ -26,11 +26,13 @@ from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
 from objnav.policy.exploration import FrontierGrid, frontier_cells, known_window, travel_field
-from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, wrap
+from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, half_fov, wrap
 from objnav.policy.random_search import RandomSearch
 
 STUCK_NS = 6_000_000_000
 UNREACHABLE_PLANS = 3
+# A look-around's full turn (the last few degrees are in view already).
+FULL_TURN = 2 * math.pi - 0.3
 # Goals given up (no progress, no path) rule out the cells near them for this long.
 GIVEN_UP_NS = 60_000_000_000
 
@@ -64,6 +66,14 @@ class RandomMoveWeights:
     # draw sent the robot 10 m back across the flat, past the doorway just seen beside it.
     apart_cap_m: float = 3.0
     travel_scale_m: float = 4.0
+    # SearchRevision.NEXT: a look on arrival turns only as far as brings into view the unseen
+    # cells within look_unknown_m that the map's free space borders and a line of sight reaches
+    # (look_sweep), the shorter way round; none where there are none.
+    look_sweep: bool = True
+    # SearchRevision.NEXT: a goal drawn within unknown_m of the frontier is reached when no
+    # frontier is left within unknown_m of it (the map's range is 3.5 m: what was unseen there
+    # is seen well before the robot gets there, and the rest of the way shows nothing new).
+    seen_ends_goal: bool = True
 
 
 class MoveKind(Enum):
@@ -101,6 +111,10 @@ class RandomMoves:
         self._looked = not self.weights.look_first
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
+        self._next = config.search_revision >= SearchRevision.NEXT
+        self._look_angle = FULL_TURN  # of the current look, signed: left positive
+        self._at_frontier = False  # the current goal was drawn beside the frontier
+        self._seen = False  # the current goal's surroundings were seen before it was reached
         self._failures = 0  # goals given up in a row
 
     @property
@@ -117,13 +131,20 @@ class RandomMoves:
         """Another rule drove the robot: the next call starts a new move."""
         self._kind, self._goal = None, None
 
+    def looked_around(self) -> None:
+        """SearchRevision.NEXT: the owner has just looked around here (at a related object):
+        the first move's turn would show the same again."""
+        if self._next:
+            self._looked = True
+
     def act(self, observation: Observation) -> tuple[Velocity, Move | None]:
         """The step of the current random move, and the new move when one starts here."""
         move = None
         if self._kind is None or self._done(observation):
             move = self._new_move(observation)
         if self._kind is MoveKind.LOOK:
-            return Velocity(0.0, self.config.max_angular_rps * 0.7), move
+            return Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7,
+                                               self._look_angle)), move
         if self._kind is MoveKind.GOAL:
             return self._act_on_goal(observation), move
         action = self._headings.act(observation)
@@ -131,7 +152,7 @@ class RandomMoves:
             # A heading move ended: the map may show somewhere new by now.
             drawn = self._goal_from_map(observation)
             if drawn is not None:
-                move = self._go_to(*drawn)
+                move = self._go_to(*drawn, observation)
                 return self._act_on_goal(observation), move
             move = Move(MoveKind.HEADING, action.decision.reason)
         return action.velocity, move
@@ -146,7 +167,7 @@ class RandomMoves:
             if self._last_yaw is not None:
                 self._turned += abs(wrap(yaw - self._last_yaw))
             self._last_yaw = yaw
-            return self._turned >= 2 * math.pi - 0.3
+            return self._turned >= abs(self._look_angle)
         if self._kind is MoveKind.HEADING:
             return False  # ends with the heading move (see act)
         assert self._goal is not None
@@ -157,21 +178,31 @@ class RandomMoves:
         if self._progress is None or distance < self._progress[1] - 0.2:
             self._progress = (observation.stamp_ns, distance)
         stuck = observation.stamp_ns - self._progress[0] > STUCK_NS
+        if (self._next and self._at_frontier and self.weights.seen_ends_goal
+                and not self._frontier_near(observation, *self._goal)):
+            self._seen = True
+            return True
         return (distance < self.weights.arrive_m or stuck
                 or self._unreachable >= UNREACHABLE_PLANS)
 
     def _new_move(self, observation: Observation) -> Move:
         self._progress, self._unreachable = None, 0
-        arrived = False
+        arrived, seen, self._seen = False, self._seen, False
         if self._kind is MoveKind.GOAL and self._goal is not None:
-            arrived = distance_to(observation, *self._goal) < self.weights.arrive_m
+            arrived = seen or distance_to(observation, *self._goal) < self.weights.arrive_m
             self._failures = 0 if arrived else self._failures + 1
             if not arrived:
                 self._given_up.append((observation.stamp_ns, *self._goal))
-        if not self._looked or (arrived and self.weights.look_on_arrival
-                                and self._unseen_near(observation)):
+        look = FULL_TURN if not self._looked else 0.0
+        if self._looked and arrived and self.weights.look_on_arrival:
+            look = self._arrival_look(observation)
+        if look:
             why = "looking around first" if not self._looked else "there: looking around"
-            self._looked = True
+            if seen:
+                why = "the goal's surroundings seen on the way: looking around"
+            if abs(look) < FULL_TURN:
+                why += f" ({math.degrees(abs(look)):.0f} degrees {'left' if look > 0 else 'right'})"
+            self._looked, self._look_angle = True, look
             self._kind, self._goal, self._turned, self._last_yaw = MoveKind.LOOK, None, 0.0, None
             return Move(MoveKind.LOOK, why)
         # Two goals given up in a row: the map is wrong here (odometry drift closes a doorway
@@ -182,7 +213,22 @@ class RandomMoves:
             self._kind, self._goal, self._failures = MoveKind.HEADING, None, 0
             self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
             return Move(MoveKind.HEADING, f"{why}: random heading")
-        return self._go_to(*drawn)
+        move = self._go_to(*drawn, observation)
+        if seen:
+            return Move(move.kind, "the goal's surroundings seen on the way: " + move.reason,
+                        move.goal)
+        return move
+
+    def _arrival_look(self, observation: Observation) -> float:
+        """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
+        something new (_unseen_near) before SearchRevision.NEXT, since just as far as the
+        unseen within reach needs (look_sweep)."""
+        if not (self._next and self.weights.look_sweep):
+            return FULL_TURN if self._unseen_near(observation) else 0.0
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        (x, y, _), yaw = observation.odom.pose.position, observation.odom.pose.yaw
+        return look_sweep(grid, x, y, yaw, self.weights.look_unknown_m, half_fov(observation))
 
     def _unseen_near(self, observation: Observation) -> bool:
         """Whether a turn here could show something new: before SearchRevision.SIDES_FIRST
@@ -223,8 +269,32 @@ class RandomMoves:
         return sum(abs(gx - x) <= w.given_up_m and abs(gy - y) <= w.given_up_m
                    for _, gx, gy in self._given_up) >= w.given_up_for_good
 
-    def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
+    def _frontier_near(self, observation: Observation, x: float, y: float) -> bool:
+        """Whether the map's frontier (free cells beside unseen ones) comes within unknown_m
+        of (x, y)."""
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        reach, res, origin = self.weights.unknown_m, grid.resolution, grid.origin
+        # One cell more each way: cells on the window's border count unknown beyond it.
+        r0 = max(0, math.floor((y - reach - origin) / res) - 1)
+        r1 = min(grid.cells, math.floor((y + reach - origin) / res) + 2)
+        c0 = max(0, math.floor((x - reach - origin) / res) - 1)
+        c1 = min(grid.cells, math.floor((x + reach - origin) / res) + 2)
+        if r1 - r0 < 3 or c1 - c0 < 3:
+            return True
+        edge = frontier_cells(grid.free_cells[r0:r1, c0:c1], grid.occupied_cells[r0:r1, c0:c1])
+        edge[[0, -1], :] = False
+        edge[:, [0, -1]] = False
+        ys = origin + (np.arange(r0, r1) + 0.5) * res
+        xs = origin + (np.arange(c0, c1) + 0.5) * res
+        within = np.hypot(xs[None, :] - x, ys[:, None] - y) <= reach
+        return bool((edge & within).any())
+
+    def _go_to(self, goal: tuple[float, float], travel: float, apart: float,
+               observation: Observation | None = None) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
+        self._at_frontier = (self._next and observation is not None
+                             and self._frontier_near(observation, *goal))
         return Move(MoveKind.GOAL, f"random move to {goal[0]:.1f}, {goal[1]:.1f} ({travel:.1f} m "
                                    f"away, {apart:.1f} m from where the robot has been)", goal)
 
@@ -281,3 +351,62 @@ class RandomMoves:
         row, col = divmod(flat, c1 - c0)
         goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
         return goal, float(travel.distance[row, col]), float(apart[row, col])
+
+
+# look_sweep: a line of sight is blocked where it crosses this much of the grown obstacles (a
+# wall grown by the robot's radius on each side is thicker; a door jamb's grown corner, which
+# the camera sees past, is grazed by less).
+SIGHT_BLOCKED_M = 0.4
+# ... and fewer unseen cells than this in reach are specks (a corner of a table's shadow).
+SWEEP_MIN_CELLS = 10
+# The part of the view's half-angle that counts as in view for it (its edges show little).
+SWEEP_MARGIN_RAD = 0.15
+
+
+def look_sweep(grid: FrontierGrid, x: float, y: float, yaw: float, reach_m: float,
+               half_view: float) -> float:
+    """The turn on the spot at (x, y), heading ``yaw``, that brings into the camera's view
+    (``half_view`` each side) every unknown cell within ``reach_m`` that borders the map's free
+    space (what lies behind a wall does not) and that a line of sight reaches: signed (left
+    positive), the shorter way round, at most FULL_TURN; 0 when there is none (everything in
+    reach is seen, or in view already). SearchRevision.NEXT's look-around: a full turn in the
+    middle of a room seen from the doorway, or in a corridor beside a wall, shows nothing."""
+    res, origin = grid.resolution, grid.origin
+    r0 = max(0, math.floor((y - reach_m - origin) / res) - 1)
+    r1 = min(grid.cells, math.floor((y + reach_m - origin) / res) + 2)
+    c0 = max(0, math.floor((x - reach_m - origin) / res) - 1)
+    c1 = min(grid.cells, math.floor((x + reach_m - origin) / res) + 2)
+    if r0 >= r1 or c0 >= c1:
+        return FULL_TURN
+    free = np.asarray(grid.free_cells[r0:r1, c0:c1])
+    unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
+    padded = np.pad(free, 1)
+    beside = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+    rows, cols = np.nonzero(unknown & beside)
+    cx = origin + (cols + c0 + 0.5) * res
+    cy = origin + (rows + r0 + 0.5) * res
+    dx, dy = cx - x, cy - y
+    near = np.hypot(dx, dy) <= reach_m
+    dx, dy = dx[near], dy[near]
+    if dx.size < SWEEP_MIN_CELLS:
+        return 0.0
+    step = res / 2
+    samples = max(2, math.ceil(reach_m / step))
+    t = np.linspace(0.0, 1.0, samples, endpoint=False)[1:]
+    px = x + dx[:, None] * t[None, :]
+    py = y + dy[:, None] * t[None, :]
+    pr = np.clip(np.floor((py - origin) / res).astype(np.int64), 0, grid.cells - 1)
+    pc = np.clip(np.floor((px - origin) / res).astype(np.int64), 0, grid.cells - 1)
+    length = np.hypot(dx, dy)
+    crossed = np.asarray(grid.occupied_cells)[pr, pc].sum(axis=1) * (length / samples)
+    seen = crossed < SIGHT_BLOCKED_M
+    if int(seen.sum()) < SWEEP_MIN_CELLS:
+        return 0.0
+    bearings = np.remainder(np.arctan2(dy[seen], dx[seen]) - yaw + math.pi, 2 * math.pi) - math.pi
+    half = max(0.05, half_view - SWEEP_MARGIN_RAD)
+    left = float(np.max(np.remainder(bearings + half, 2 * math.pi))) - 2 * half
+    right = float(np.max(np.remainder(half - bearings, 2 * math.pi))) - 2 * half
+    turn = left if left <= right else -right
+    if abs(turn) < SWEEP_MARGIN_RAD:
+        return 0.0
+    return math.copysign(min(abs(turn), FULL_TURN), turn)

@@ -16,12 +16,14 @@ from enum import Enum
 
 import numpy as np
 
+from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, SearchRevision
+from objnav.policy.exploration import FrontierGrid
 from objnav.policy.memory import ObjectMemory, Remembered
-from objnav.policy.navigation import Navigator, TargetRule, wrap
-from objnav.policy.random_move import MoveKind, RandomMoves, RandomMoveWeights
+from objnav.policy.navigation import Navigator, TargetRule, half_fov, wrap
+from objnav.policy.random_move import FULL_TURN, MoveKind, RandomMoves, RandomMoveWeights, look_sweep
 
 STUCK_NS = 6_000_000_000
 # SearchRevision.SIDES_FIRST: an object the planner finds no path to this many times in a row is
@@ -38,6 +40,10 @@ class SemanticWeights:
     # SearchRevision.SIDES_FIRST: objects this close to one reached count as visited with it
     # (the turn there shows them too: not each worth a detour and a turn of its own).
     looked_at_m: float = 1.2
+    # SearchRevision.NEXT: the turn at an object reached brings into view the unseen cells within
+    # this distance (the map's range: what a turn there can add), the shorter way round, and no
+    # farther (objnav.policy.random_move.look_sweep); none where everything in it is seen.
+    look_reach_m: float = 3.5
     random_move: RandomMoveWeights = field(default_factory=RandomMoveWeights)
 
 
@@ -62,6 +68,8 @@ class SemanticSearch:
         self._goal: Remembered | None = None
         self._goal_score = 0.0
         self._look_turned = 0.0
+        self._look_angle = FULL_TURN  # of the current look, signed: left positive
+        self._next = config.search_revision >= SearchRevision.NEXT
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._unreachable = 0
@@ -113,6 +121,16 @@ class SemanticSearch:
             reason=reason, frame_id=observation.odom.frame_id)
         return decision
 
+    def _arrival_look(self, observation: Observation) -> float:
+        """The turn at an object reached (rad, signed; 0: none): the paper's full turn before
+        SearchRevision.NEXT; since, as far as the unseen within look_reach_m needs."""
+        if not self._next:
+            return FULL_TURN
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        (x, y, _), yaw = observation.odom.pose.position, observation.odom.pose.yaw
+        return look_sweep(grid, x, y, yaw, self.weights.look_reach_m, half_fov(observation))
+
     def _stuck(self, observation: Observation, distance: float) -> bool:
         if self._progress is None or distance < self._progress[1] - 0.2:
             self._progress = (observation.stamp_ns, distance)
@@ -157,9 +175,11 @@ class SemanticSearch:
             if self._last_yaw is not None:
                 self._look_turned += abs(wrap(yaw - self._last_yaw))
             self._last_yaw = yaw
-            if self._look_turned < 2 * math.pi - 0.3:
-                return Action(Velocity(0.0, self.config.max_angular_rps * 0.7))
+            if self._look_turned < abs(self._look_angle):
+                return Action(Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7,
+                                                          self._look_angle)))
             self._phase = _Phase.EXPLORE
+            self._explorer.looked_around()
         best = candidates[0] if candidates and candidates[0][0] > 0 else None
         if (best is not None and best[1].class_name != self.config.target
                 and self._relatedness(best[1].class_name) < self.weights.min_relatedness):
@@ -214,13 +234,26 @@ class SemanticSearch:
                 for other in self._memory:
                     if math.hypot(other.x - ox, other.y - oy) < self.weights.looked_at_m:
                         other.visited = True
+            look = self._arrival_look(observation) if arrived_at else FULL_TURN
+            if not look:  # everything a turn could show is seen: on to the next choice
+                self._phase = _Phase.EXPLORE
+                self._explorer.looked_around()
+                decision = self._decide(observation, DecisionMode.APPROACH_RELATED,
+                                        f"at {goal.class_name}: all in view range seen, "
+                                        "choosing again", candidates)
+                self._goal = None
+                return Action(Velocity(), decision)
             self._phase, self._look_turned, self._last_yaw = _Phase.LOOK, 0.0, None
-            arrived = self._decide(observation, DecisionMode.LOOK_AROUND,
-                                   f"at {goal.class_name}: turning around for better candidates"
-                                   if distance < self.weights.arrive_m else
-                                   f"cannot reach {goal.class_name}: looking around", candidates)
+            self._look_angle = look
+            why = (f"at {goal.class_name}: turning around for better candidates"
+                   if distance < self.weights.arrive_m else
+                   f"cannot reach {goal.class_name}: looking around")
+            if abs(look) < FULL_TURN:
+                why += f" ({math.degrees(abs(look)):.0f} degrees {'left' if look > 0 else 'right'})"
+            arrived = self._decide(observation, DecisionMode.LOOK_AROUND, why, candidates)
             self._goal = None
-            return Action(Velocity(0.0, self.config.max_angular_rps * 0.7), arrived)
+            return Action(Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7, look)),
+                          arrived)
         if memory is goal:
             self._goal_score = score
         return Action(self._navigator.drive_to(observation, goal.x, goal.y,

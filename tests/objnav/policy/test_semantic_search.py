@@ -46,9 +46,10 @@ def test_arrival_turns_around_then_moves_on() -> None:
     p.act(observe(0, 0, 0, 0, [("book", 2, (1.0, 0.0)), ("potted plant", 3, (4.0, 0.0))]))
     arrived = p.act(observe(1, 0.5, 0, 0, []))
     assert arrived.decision is not None and arrived.decision.mode is c.DecisionMode.LOOK_AROUND
-    assert arrived.velocity.linear == 0 and arrived.velocity.angular > 0
+    assert arrived.velocity.linear == 0 and arrived.velocity.angular != 0
     yaw, t, action = 0.0, 1.0, arrived
-    while action.velocity.linear == 0 and t < 20:
+    while (action is arrived or action.decision is None) and t < 20:
+        assert action.velocity.linear == 0  # turning on the spot until the look ends
         t += 0.1
         yaw += 0.12
         action = p.act(observe(t, 0.5, 0, yaw, []))
