@@ -7,12 +7,12 @@ import math
 
 import numpy as np
 
-from objnav.mapping.grid import MapGrid
+from objnav.mapping.grid import FREE, OCCUPIED, UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
 from objnav.policy.base import SearchRevision
 from objnav.policy.navigation import Navigator
-from objnav.policy.random_move import MoveKind, RandomMoves
+from objnav.policy.random_move import FULL_TURN, MoveKind, RandomMoves, look_sweep
 from objnav.semantic.paper import load_model
 from tests.objnav.policy.observations import drive, map_grid, observe, room
 
@@ -148,3 +148,91 @@ def test_revision_3_draws_the_new_space_nearer_at_hand() -> None:
     old, new = goals(SearchRevision.SIDES_NEAR), goals(SearchRevision.GIVEN_UP_KEPT)
     assert np.mean([x for x, _ in new]) < np.mean([x for x, _ in old]) - 1.5
     assert all(x > 1.0 for x, _ in new) and len(set(new)) > 10  # away from the trail, at random
+
+
+# --- SearchRevision.NEXT ------------------------------------------------------------------------
+
+def sweep(cells: np.ndarray, x: float, y: float, yaw: float, reach: float = 2.5) -> float:
+    return look_sweep(map_grid(cells, -1.0, -2.0), x, y, yaw, reach, math.pi / 6)
+
+
+def test_the_look_sweep_turns_only_toward_the_unseen_the_shorter_way() -> None:
+    # A 6 m x 4 m room, its corner at (-1, -2); the robot at (0.5, 0) facing east.
+    assert sweep(room(6.0, 4.0), 0.5, 0.0, 0.0) == 0.0  # all seen: no turn
+    # Unseen cells (beside free ones) within 2.5 m to the north: a left turn of about 90
+    # degrees, not a full one.
+    north = room(6.0, 4.0)
+    north[round(3.2 / 0.05):round(3.75 / 0.05), round(1.0 / 0.05):round(2.0 / 0.05)] = UNKNOWN
+    turn = sweep(north, 0.5, 0.0, 0.0)
+    assert 0.5 < turn < 2.0
+    # The same facing west: now a right turn.
+    assert -2.0 < sweep(north, 0.5, 0.0, math.pi) < -0.5
+    # Already in view: nothing to turn for.
+    assert sweep(north, 0.5, 0.0, math.pi / 2) == 0.0
+    # Unseen all round: (nearly) the full turn, never more.
+    open_all = np.full((80, 120), UNKNOWN, dtype=np.int8)
+    open_all[30:50, 20:40] = FREE
+    assert 5.0 < abs(sweep(open_all, 0.5, 0.0, 0.0)) <= FULL_TURN
+
+
+def test_the_look_sweep_ignores_the_unseen_behind_walls_and_out_of_sight() -> None:
+    # Unknown beyond the room's grown wall (no free cell beside it): no turn.
+    closed = room(6.0, 4.0)
+    big = np.full((closed.shape[0], closed.shape[1] + 20), UNKNOWN, dtype=np.int8)
+    big[:, :closed.shape[1]] = closed
+    assert sweep(big, 4.0, 0.0, math.pi) == 0.0
+    # Unseen space beside free cells, but behind an inner wall from the robot.
+    hidden = room(6.0, 4.0)
+    hidden[:, round(3.0 / 0.05):round(3.5 / 0.05)] = OCCUPIED  # a wall across at x = 2..2.5
+    hidden[round(1.5 / 0.05):round(2.5 / 0.05), round(4.0 / 0.05):round(4.5 / 0.05)] = UNKNOWN
+    assert sweep(hidden, 1.0, 0.0, math.pi) == 0.0
+    hidden[:, round(3.0 / 0.05):round(3.5 / 0.05)] = FREE  # the wall gone: it is in sight
+    assert sweep(hidden, 1.0, 0.0, math.pi) != 0.0
+
+
+def arrival_looks(revision: SearchRevision, grid: MapGrid, seed: int = 5) -> list[str]:
+    policy = make_policy(Strategy.SEMANTIC, PolicyConfig(
+        target="cup", model=load_model("paper-office"), search_revision=revision),
+        np.random.default_rng(seed))
+    decisions = [d for *_, d in drive(policy, grid, 0.0, 0.0, 0.0, 40.0) if d is not None]
+    return [d.reason for d in decisions if d.mode is c.DecisionMode.LOOK_AROUND]
+
+
+def test_revision_next_turns_at_a_goal_no_farther_than_the_unseen_needs() -> None:
+    # A room open to the east: revision 3 makes full turns at the goals it reaches, NEXT
+    # turns part of the way (toward the open side) or not at all; both start with a full one.
+    grid = box(unknown_beyond=4.0)
+    first = "nothing related in view: looking around first"
+    old = arrival_looks(SearchRevision.GIVEN_UP_KEPT, grid)
+    new = arrival_looks(SearchRevision.NEXT, grid)
+    assert old[0] == first and new[0] == first
+    assert all(r == "nothing related in view: there: looking around" for r in old[1:])
+    assert len(old) >= 3
+    assert all("degrees" in r for r in new[1:])  # partial turns only
+
+
+def test_revision_next_ends_a_goal_whose_surroundings_were_seen_on_the_way() -> None:
+    # The goal is drawn beside the unseen east end; once the map shows that end (the grid
+    # the observations carry changes), the move ends as reached, not given up.
+    partial, whole = box(unknown_beyond=4.0), box()
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+        config = PolicyConfig(target="cup", search_revision=revision)
+        navigator = Navigator(config)
+        moves = RandomMoves(config, np.random.default_rng(1), navigator)
+        t, yaw, move = 0.0, 0.0, None
+        while move is None or move.kind is MoveKind.LOOK:
+            o = observe(t, 0.0, 0.0, yaw, grid=partial)
+            navigator.observe(o)
+            _, move = moves.act(o)
+            t, yaw = t + 0.1, yaw + 0.13
+        goal = move.goal
+        assert goal is not None and goal[0] > 1.9  # beside the unseen end
+        o = observe(t, 0.0, 0.0, 0.0, grid=whole)
+        navigator.observe(o)
+        _, after = moves.act(o)
+        if revision is SearchRevision.GIVEN_UP_KEPT:
+            assert after is None and moves.goal == goal  # drives on to it
+        else:
+            assert after is not None and moves.goal != goal
+            assert "the goal's surroundings seen on the way" in after.reason
+            assert moves._failures == 0  # reached, not given up

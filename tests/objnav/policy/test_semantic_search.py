@@ -6,10 +6,13 @@ import math
 
 import numpy as np
 
+from objnav.mapping.grid import UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
 from objnav.policy.base import Observation, SearchRevision
 from objnav.semantic.paper import load_model
+from tests.objnav.policy.observations import map_grid, room
+from tests.objnav.policy.observations import observe as observed
 
 K = c.Intrinsics.from_horizontal_fov(64, 48, math.pi / 3)
 
@@ -94,3 +97,50 @@ def test_objects_beside_one_reached_count_as_visited_with_it() -> None:
         chosen[revision] = goals
     assert "potted plant" in chosen[SearchRevision.ORIGINAL]
     assert chosen[SearchRevision.SIDES_FIRST] and "potted plant" not in chosen[SearchRevision.SIDES_FIRST]
+
+
+def decisions_at_a_book(revision: SearchRevision, grid: MapGrid | None,
+                        seconds: float = 9.0) -> list[c.Decision]:
+    """The semantic node sees a book 1 m ahead, reaches it at 0.5 m and turns where told."""
+    p = make_policy(Strategy.SEMANTIC, PolicyConfig(
+        target="cup", model=load_model("paper-office"), search_revision=revision),
+        np.random.default_rng(0))
+    first = p.act(observed(0, 0, 0, 0, [("book", 2, (1.0, 0.0))], grid=grid))
+    decisions = [first.decision] if first.decision else []
+    yaw, t = 0.0, 1.0
+    while t < seconds:
+        action = p.act(observed(t, 0.5, 0, yaw, grid=grid))
+        if action.decision is not None:
+            decisions.append(action.decision)
+        t, yaw = t + 0.1, yaw + 0.12 * (1 if action.velocity.angular >= 0 else -1)
+    return decisions
+
+
+def test_revision_next_makes_no_second_turn_for_the_random_moves() -> None:
+    # Revision 3 turned round at the book, then round again as its random moves' first step.
+    old = decisions_at_a_book(SearchRevision.GIVEN_UP_KEPT, None)
+    new = decisions_at_a_book(SearchRevision.NEXT, None)
+    assert [d.mode for d in old[1:3]] == [c.DecisionMode.LOOK_AROUND] * 2
+    assert "looking around first" in old[2].reason
+    assert new[1].mode is c.DecisionMode.LOOK_AROUND and "at book" in new[1].reason
+    assert not any("looking around first" in d.reason for d in new)
+    assert new[2].mode is c.DecisionMode.RANDOM
+
+
+def test_revision_next_turns_at_an_object_only_where_something_is_unseen() -> None:
+    # The room round the book is all on the map: revision 3 turns round for better candidates,
+    # NEXT goes on to its next choice at once (a random move: nothing else is related).
+    room_seen = map_grid(room(6.0, 4.0), -1.0, -2.0)
+    old = decisions_at_a_book(SearchRevision.GIVEN_UP_KEPT, room_seen)
+    new = decisions_at_a_book(SearchRevision.NEXT, room_seen)
+    assert old[1].mode is c.DecisionMode.LOOK_AROUND
+    assert old[1].reason == "at book: turning around for better candidates"
+    assert new[1].mode is c.DecisionMode.APPROACH_RELATED
+    assert new[1].reason == "at book: all in view range seen, choosing again"
+    assert new[1].stamp_ns == old[1].stamp_ns
+    assert new[2].mode is c.DecisionMode.RANDOM and new[2].stamp_ns == new[1].stamp_ns + 100_000_000
+    # Unseen space to the north of the book: a part turn, the shorter way (left).
+    open_north = room(6.0, 4.0)
+    open_north[round(3.2 / 0.05):round(3.75 / 0.05), round(1.0 / 0.05):round(2.0 / 0.05)] = UNKNOWN
+    part = decisions_at_a_book(SearchRevision.NEXT, map_grid(open_north, -1.0, -2.0))
+    assert part[1].mode is c.DecisionMode.LOOK_AROUND and "degrees left" in part[1].reason
