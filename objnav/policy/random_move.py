@@ -70,10 +70,6 @@ class RandomMoveWeights:
     # cells within look_unknown_m that the map's free space borders and a line of sight reaches
     # (look_sweep), the shorter way round; none where there are none.
     look_sweep: bool = True
-    # SearchRevision.NEXT: a goal drawn within unknown_m of the frontier is reached when no
-    # frontier is left within unknown_m of it (the map's range is 3.5 m: what was unseen there
-    # is seen well before the robot gets there, and the rest of the way shows nothing new).
-    seen_ends_goal: bool = True
 
 
 class MoveKind(Enum):
@@ -113,8 +109,6 @@ class RandomMoves:
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._next = config.search_revision >= SearchRevision.NEXT
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
-        self._at_frontier = False  # the current goal was drawn beside the frontier
-        self._seen = False  # the current goal's surroundings were seen before it was reached
         self._failures = 0  # goals given up in a row
 
     @property
@@ -152,7 +146,7 @@ class RandomMoves:
             # A heading move ended: the map may show somewhere new by now.
             drawn = self._goal_from_map(observation)
             if drawn is not None:
-                move = self._go_to(*drawn, observation)
+                move = self._go_to(*drawn)
                 return self._act_on_goal(observation), move
             move = Move(MoveKind.HEADING, action.decision.reason)
         return action.velocity, move
@@ -178,18 +172,14 @@ class RandomMoves:
         if self._progress is None or distance < self._progress[1] - 0.2:
             self._progress = (observation.stamp_ns, distance)
         stuck = observation.stamp_ns - self._progress[0] > STUCK_NS
-        if (self._next and self._at_frontier and self.weights.seen_ends_goal
-                and not self._frontier_near(observation, *self._goal)):
-            self._seen = True
-            return True
         return (distance < self.weights.arrive_m or stuck
                 or self._unreachable >= UNREACHABLE_PLANS)
 
     def _new_move(self, observation: Observation) -> Move:
         self._progress, self._unreachable = None, 0
-        arrived, seen, self._seen = False, self._seen, False
+        arrived = False
         if self._kind is MoveKind.GOAL and self._goal is not None:
-            arrived = seen or distance_to(observation, *self._goal) < self.weights.arrive_m
+            arrived = distance_to(observation, *self._goal) < self.weights.arrive_m
             self._failures = 0 if arrived else self._failures + 1
             if not arrived:
                 self._given_up.append((observation.stamp_ns, *self._goal))
@@ -198,8 +188,6 @@ class RandomMoves:
             look = self._arrival_look(observation)
         if look:
             why = "looking around first" if not self._looked else "there: looking around"
-            if seen:
-                why = "the goal's surroundings seen on the way: looking around"
             if abs(look) < FULL_TURN:
                 why += f" ({math.degrees(abs(look)):.0f} degrees {'left' if look > 0 else 'right'})"
             self._looked, self._look_angle = True, look
@@ -213,11 +201,7 @@ class RandomMoves:
             self._kind, self._goal, self._failures = MoveKind.HEADING, None, 0
             self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
             return Move(MoveKind.HEADING, f"{why}: random heading")
-        move = self._go_to(*drawn, observation)
-        if seen:
-            return Move(move.kind, "the goal's surroundings seen on the way: " + move.reason,
-                        move.goal)
-        return move
+        return self._go_to(*drawn)
 
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
@@ -269,32 +253,8 @@ class RandomMoves:
         return sum(abs(gx - x) <= w.given_up_m and abs(gy - y) <= w.given_up_m
                    for _, gx, gy in self._given_up) >= w.given_up_for_good
 
-    def _frontier_near(self, observation: Observation, x: float, y: float) -> bool:
-        """Whether the map's frontier (free cells beside unseen ones) comes within unknown_m
-        of (x, y)."""
-        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
-                              else self._navigator.depth_map)
-        reach, res, origin = self.weights.unknown_m, grid.resolution, grid.origin
-        # One cell more each way: cells on the window's border count unknown beyond it.
-        r0 = max(0, math.floor((y - reach - origin) / res) - 1)
-        r1 = min(grid.cells, math.floor((y + reach - origin) / res) + 2)
-        c0 = max(0, math.floor((x - reach - origin) / res) - 1)
-        c1 = min(grid.cells, math.floor((x + reach - origin) / res) + 2)
-        if r1 - r0 < 3 or c1 - c0 < 3:
-            return True
-        edge = frontier_cells(grid.free_cells[r0:r1, c0:c1], grid.occupied_cells[r0:r1, c0:c1])
-        edge[[0, -1], :] = False
-        edge[:, [0, -1]] = False
-        ys = origin + (np.arange(r0, r1) + 0.5) * res
-        xs = origin + (np.arange(c0, c1) + 0.5) * res
-        within = np.hypot(xs[None, :] - x, ys[:, None] - y) <= reach
-        return bool((edge & within).any())
-
-    def _go_to(self, goal: tuple[float, float], travel: float, apart: float,
-               observation: Observation | None = None) -> Move:
+    def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
-        self._at_frontier = (self._next and observation is not None
-                             and self._frontier_near(observation, *goal))
         return Move(MoveKind.GOAL, f"random move to {goal[0]:.1f}, {goal[1]:.1f} ({travel:.1f} m "
                                    f"away, {apart:.1f} m from where the robot has been)", goal)
 

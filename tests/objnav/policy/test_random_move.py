@@ -209,30 +209,3 @@ def test_revision_next_turns_at_a_goal_no_farther_than_the_unseen_needs() -> Non
     assert all(r == "nothing related in view: there: looking around" for r in old[1:])
     assert len(old) >= 3
     assert all("degrees" in r for r in new[1:])  # partial turns only
-
-
-def test_revision_next_ends_a_goal_whose_surroundings_were_seen_on_the_way() -> None:
-    # The goal is drawn beside the unseen east end; once the map shows that end (the grid
-    # the observations carry changes), the move ends as reached, not given up.
-    partial, whole = box(unknown_beyond=4.0), box()
-    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
-        config = PolicyConfig(target="cup", search_revision=revision)
-        navigator = Navigator(config)
-        moves = RandomMoves(config, np.random.default_rng(1), navigator)
-        t, yaw, move = 0.0, 0.0, None
-        while move is None or move.kind is MoveKind.LOOK:
-            o = observe(t, 0.0, 0.0, yaw, grid=partial)
-            navigator.observe(o)
-            _, move = moves.act(o)
-            t, yaw = t + 0.1, yaw + 0.13
-        goal = move.goal
-        assert goal is not None and goal[0] > 1.9  # beside the unseen end
-        o = observe(t, 0.0, 0.0, 0.0, grid=whole)
-        navigator.observe(o)
-        _, after = moves.act(o)
-        if revision is SearchRevision.GIVEN_UP_KEPT:
-            assert after is None and moves.goal == goal  # drives on to it
-        else:
-            assert after is not None and moves.goal != goal
-            assert "the goal's surroundings seen on the way" in after.reason
-            assert moves._failures == 0  # reached, not given up
