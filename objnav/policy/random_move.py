@@ -9,7 +9,8 @@ from the free cells of the map instead, each weighted by how far it lies from th
 gives the doorways and the far ends of corridors their share, and keeps the robot from searching
 the same floor twice. There is no prior in it: which object might be where plays no part. The
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
-the whole surroundings.
+the whole surroundings. Since SearchRevision.NEXT the turn at a goal reached shows what the
+map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
 """
 
 from __future__ import annotations

@@ -6,6 +6,11 @@ and by objects already visited; on arrival, turn around to look for better candi
 re-evaluating while moving and switch when a clearly better object appears. Nothing related
 seen → a random move: a turn on the spot first, then to places drawn at random from the map's
 free space away from where the robot has been (objnav.policy.random_move).
+
+Since SearchRevision.NEXT the turns take no longer than what they can show: a turn on arrival
+(at an object or a random move's goal) goes the shorter way round and only as far as brings the
+unseen space within reach into view, and there is none where everything there is seen
+(random_move.look_sweep); the random moves' first turn is left out after a turn at an object.
 """
 
 from __future__ import annotations
