@@ -3,16 +3,25 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
+from objnav.episode import EpisodeConfig
 from objnav.mapping.grid import UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
 from objnav.policy.base import Observation, SearchRevision
 from objnav.semantic.paper import load_model
+from objnav.world.camera import CameraConfig
+from recorders.logwriter import LogWriter
+from recorders.sim.episode import Outcome, run_episode
+from replay.engine import replay_log
+from replay.reader import LogReader
+from replay.verify import verify
 from tests.objnav.policy.observations import map_grid, room
 from tests.objnav.policy.observations import observe as observed
+from tests.recorders.sim.scenes import KITCHENETTE, write
 
 K = c.Intrinsics.from_horizontal_fov(64, 48, math.pi / 3)
 
@@ -144,3 +153,19 @@ def test_revision_next_turns_at_an_object_only_where_something_is_unseen() -> No
     open_north[round(3.2 / 0.05):round(3.75 / 0.05), round(1.0 / 0.05):round(2.0 / 0.05)] = UNKNOWN
     part = decisions_at_a_book(SearchRevision.NEXT, map_grid(open_north, -1.0, -2.0))
     assert part[1].mode is c.DecisionMode.LOOK_AROUND and "degrees left" in part[1].reason
+
+
+def test_revision_next_reaches_the_kitchenette_cup_and_replays(tmp_path: Path) -> None:
+    # A whole episode on the SLAM map with NEXT's turns: the cup is still reached, and the log
+    # replays to the same bytes.
+    scene = write(tmp_path, KITCHENETTE)
+    log = tmp_path / "episode.mcap"
+    with LogWriter(log) as writer:
+        result = run_episode(EpisodeConfig(
+            scene=str(scene), strategy=Strategy.SEMANTIC, target="cup", seed=2, max_time_s=30.0,
+            min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
+            search_revision=SearchRevision.NEXT), writer)
+    assert result.outcome is Outcome.SUCCESS, result.summary_line()
+    with LogReader(log) as reader:
+        report = verify(reader, replay_log(reader))
+    assert report.identical, report.first
