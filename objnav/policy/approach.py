@@ -8,6 +8,12 @@ no obstacle before the one the target stands on (what the line crosses, it enter
 not leave). Of those, the cheapest: its travel distance plus OCCLUDED_WEIGHT per metre of that
 line inside the obstacle, so that the side where the target stands nearest the edge of its
 table wins over the side across the table or behind the chair pushed up to it.
+
+From SearchRevision.NEXT (``Preference``) a spot also pays for lying farther from the target than
+STAND_M and for standing nearer the grown obstacles than ROOM_M: on the SLAM map, 0.1-0.2 m off
+the truth, the sides 0.9 m off at a table's corner or beside a chair drawn up to it had the robot
+held by that corner 1.05-1.07 m from the cup (the success radius is 1 m) and given up, one after
+the other, 20-30 s between sighting the cup and reaching it.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy import ndimage
 
 from objnav.policy.exploration import FrontierGrid, travel_field
 
@@ -29,6 +36,27 @@ OCCLUDED_WEIGHT = 2.0
 TARGET_CORE_M = 0.15
 # Spots within this distance of one tried are not chosen again.
 TRIED_M = 0.4
+
+
+# SearchRevision.NEXT: a spot farther than STAND_M from the target costs NEAR_WEIGHT m of
+# travel per metre beyond it (where the robot stops short of a spot, 0.2 m or so, it is still
+# within the success radius); one nearer than ROOM_M to a grown obstacle costs ROOM_WEIGHT m
+# per metre short of it (the map's error and an obstacle's corner out of the camera's view stop
+# the robot there short of the spot).
+STAND_M = 0.6
+NEAR_WEIGHT = 4.0
+ROOM_M = 0.2
+ROOM_WEIGHT = 6.0
+
+
+@dataclass(frozen=True)
+class Preference:
+    """What a spot pays beyond its travel and occlusion (SearchRevision.NEXT)."""
+
+    stand_m: float = STAND_M
+    near_weight: float = NEAR_WEIGHT
+    room_m: float = ROOM_M
+    room_weight: float = ROOM_WEIGHT
 
 
 @dataclass(frozen=True)
@@ -70,10 +98,10 @@ def line_of_sight(occupied: npt.NDArray[np.bool_], origin: float, resolution: fl
 
 def approach_spots(grid: FrontierGrid, start: tuple[float, float], target: tuple[float, float],
                    tried: list[tuple[float, float]], robot_radius_m: float,
-                   clearance_m: float) -> list[Spot]:
+                   clearance_m: float, prefer: Preference | None = None) -> list[Spot]:
     """Every observed free cell APPROACH_NEAR_M-APPROACH_FAR_M from ``target`` that the robot
     at ``start`` can reach, that sees the target and is more than TRIED_M from every spot in
-    ``tried``, cheapest first."""
+    ``tried``, cheapest first (with ``prefer``, near ones with room round them cheaper)."""
     (sx, sy), (tx, ty) = start, target
     res, origin = grid.resolution, grid.origin
     reach = APPROACH_FAR_M + 0.5
@@ -108,5 +136,24 @@ def approach_spots(grid: FrontierGrid, start: tuple[float, float], target: tuple
     travel = travel_field(grid, start, (r0, r1, c0, c1), robot_radius_m + 0.05, clearance_m)
     distance = travel.distance[rows - r0, cols - c0]
     cost = distance + OCCLUDED_WEIGHT * occluded
+    if prefer is not None:
+        cost = cost + _preference(grid, (r0, r1, c0, c1), rows, cols, xs, ys, target, prefer)
     order = [k for k in np.lexsort((ys, xs, cost)) if math.isfinite(float(cost[k]))]
     return [Spot(float(xs[k]), float(ys[k]), float(cost[k])) for k in order]
+
+
+def _preference(grid: FrontierGrid, window: tuple[int, int, int, int],
+                rows: npt.NDArray[np.intp], cols: npt.NDArray[np.intp],
+                xs: npt.NDArray[np.float64], ys: npt.NDArray[np.float64],
+                target: tuple[float, float], prefer: Preference) -> npt.NDArray[np.float64]:
+    """The charge (m) of each candidate (its whole-grid cell, its centre) for lying beyond
+    ``prefer.stand_m`` of the target and within ``prefer.room_m`` of a grown obstacle."""
+    r0, r1, c0, c1 = window
+    res = grid.resolution
+    beyond = np.maximum(0.0, np.hypot(xs - target[0], ys - target[1]) - prefer.stand_m)
+    occupied = grid.occupied_cells[r0:r1, c0:c1]
+    # Cells off the window count as free: what lies beyond it is more than room_m away.
+    room = (ndimage.distance_transform_edt(~occupied) * res if occupied.any()
+            else np.full(occupied.shape, math.inf))
+    short = np.maximum(0.0, prefer.room_m - room[rows - r0, cols - c0])
+    return np.asarray(prefer.near_weight * beyond + prefer.room_weight * short, dtype=np.float64)

@@ -13,7 +13,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Detection, Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
-from objnav.policy.approach import Spot, approach_spots
+from objnav.policy.approach import Preference, Spot, approach_spots
 from objnav.policy.base import (
     Observation,
     PolicyConfig,
@@ -420,6 +420,7 @@ class SpotApproach:
         self._drive_path = _Progress(0.2)  # SIDES_NEAR: along the planned path
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
+        self._prefer = Preference() if config.search_revision >= SearchRevision.NEXT else None
         self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
@@ -440,12 +441,12 @@ class SpotApproach:
             return
         ox, oy = observation.odom.pose.position[:2]
         spots = approach_spots(grid, (ox, oy), target, self.tried, self.config.robot_radius_m,
-                               CLEARANCE_M)
+                               CLEARANCE_M, self._prefer)
         if not spots and self.tried:
             # Every side tried: the map or the estimate may have changed since; again from all.
             self.tried.clear()
             spots = approach_spots(grid, (ox, oy), target, self.tried,
-                                   self.config.robot_radius_m, CLEARANCE_M)
+                                   self.config.robot_radius_m, CLEARANCE_M, self._prefer)
         self._chosen_at, self._chosen_for = observation.stamp_ns, target
         current = self.spot
         if current is not None and not moved and spots:
