@@ -5,6 +5,7 @@ in view or remembered is approached, as by the paper's decision node."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -136,11 +137,14 @@ class Navigator:
         return self.planner.grid
 
     def drive_to(self, observation: Observation, x: float, y: float, radius_m: float,
-                 room_m: float | None = None) -> Velocity:
+                 room_m: float | None = None, keep_clear: bool = False) -> Velocity:
         """Toward (x, y) along the fast-marching path (replanned every REPLAN_NS, when the goal
         changes or the waypoint is reached); straight at it when no path is known. The free
         depth a heading needs to be driven grows with the distance to the goal up to 1 m;
-        ``room_m`` caps that distance (near furniture, where the path winds)."""
+        ``room_m`` caps that distance (near furniture, where the path winds). ``keep_clear``
+        (SearchRevision.NEXT's last metre): the waypoint is the farthest point of the path
+        within the planner's lookahead that a straight line from the robot reaches without
+        crossing an obstacle (``clear_waypoint``)."""
         ox, oy = observation.odom.pose.position[:2]
         due = (self._waypoint is None or observation.stamp_ns - self._planned_at >= REPLAN_NS
                or math.hypot(self._waypoint[0] - ox, self._waypoint[1] - oy) < 0.2
@@ -150,6 +154,9 @@ class Navigator:
             self.status, self.cost = plan.status, plan.cost
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
+            if keep_clear and reachable and plan.waypoint is not None:
+                self._waypoint = clear_waypoint(self.grid, (ox, oy), plan.path, plan.waypoint,
+                                                self.planner.lookahead_m)
             self.path = plan.path if reachable else None
             self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
         wx, wy = self._waypoint if self._waypoint is not None else (x, y)
@@ -193,6 +200,45 @@ class Navigator:
     @property
     def backing_off(self) -> bool:
         return self._backing_until is not None
+
+
+def clear_waypoint(grid: PlanningGrid, start: tuple[float, float],
+                   path: tuple[tuple[float, float], ...], waypoint: tuple[float, float],
+                   lookahead_m: float) -> tuple[float, float]:
+    """``waypoint`` if the straight line to it from ``start`` crosses no occupied cell, else the
+    farthest point of ``path`` within ``lookahead_m`` along it that such a line reaches (the
+    next one if none does). The planner's waypoint is the cell nearest the goal within its
+    lookahead: round the corner of a chair beside the robot, below the camera's view, the line
+    to it cut through the corner and the robot ran into the chair, 1.05 m from the cup."""
+    if _line_clear(grid, start, waypoint) or len(path) < 2:
+        return waypoint
+    travelled, best = 0.0, path[1]
+    for previous, point in itertools.pairwise(path):
+        travelled += math.dist(previous, point)
+        if travelled > lookahead_m:
+            break
+        if _line_clear(grid, start, point):
+            best = point
+    return best
+
+
+def _line_clear(grid: PlanningGrid, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether the segment a-b crosses no occupied cell of ``grid`` (the robot's own cell and
+    those within a cell of it aside: noise may have put a grown obstacle over it)."""
+    res = grid.resolution
+    count = max(2, math.ceil(math.dist(a, b) / (res / 2)) + 1)
+    along = np.linspace(0.0, 1.0, count)
+    xs, ys = a[0] + along * (b[0] - a[0]), a[1] + along * (b[1] - a[1])
+    xs, ys = xs[along * math.dist(a, b) > 1.5 * res], ys[along * math.dist(a, b) > 1.5 * res]
+    if xs.size == 0:
+        return True
+    rows, cols = grid.index(xs, ys)
+    r0, r1 = int(rows.min()), int(rows.max()) + 1
+    c0, c1 = int(cols.min()), int(cols.max()) + 1
+    if r0 < 0 or c0 < 0 or r1 > grid.cells or c1 > grid.cells:
+        return False
+    occupied = grid.occupied((r0, r1, c0, c1))
+    return not bool(occupied[rows - r0, cols - c0].any())
 
 
 def _stalled(mark: tuple[int, float, float] | None, stamp_ns: int, x: float, y: float,
@@ -498,7 +544,7 @@ class SpotApproach:
                 if self._drive_stalled(stamp, distance):
                     return self._give_up("no progress driving there")
                 return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2,
-                                          SPOT_ROOM_M)
+                                          SPOT_ROOM_M, keep_clear=self._prefer is not None)
             self.at_spot, self._facing_since = True, None
             self._creep.reset()
         # There: turn to the target, then creep at it by sight while that brings it closer.

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from objnav.mapping.grid import OCCUPIED
+from objnav.mapping.grid import OCCUPIED, MapGrid
+from objnav.planning import FastMarchingPlanner
 from objnav.policy.approach import ROOM_M, STAND_M, Preference, Spot, approach_spots
 from objnav.policy.base import PolicyConfig, SearchRevision
 from objnav.policy.memory import ObjectMemory
-from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule
+from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule, clear_waypoint
 from tests.objnav.policy.observations import RESOLUTION, map_grid, observe, room
 
 # A 6 m x 6 m room; a table x 2.0-3.2, y 2.6-3.4 and a chair x 2.2-2.65, y 1.95-2.4 drawn up
@@ -102,3 +103,27 @@ def test_older_revisions_choose_the_side_they_chose_before() -> None:
         assert chosen(revision) == pytest.approx((old.x, old.y), abs=0.006)
     assert (old.x, old.y) == pytest.approx((2.875, 2.025))  # as revision 3 chose it
     assert chosen(SearchRevision.NEXT) == pytest.approx((new.x, new.y), abs=0.006)
+
+
+def segment_crosses(grid: MapGrid, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    for k in range(4, 101):  # the robot's own cell aside
+        x, y = a[0] + (b[0] - a[0]) * k / 100, a[1] + (b[1] - a[1]) * k / 100
+        row, col = grid.index(np.array([x]), np.array([y]))
+        if grid.occupied_cells[int(row[0]), int(col[0])]:
+            return True
+    return False
+
+
+def test_round_a_corner_beside_the_robot_the_waypoint_keeps_clear_of_it() -> None:
+    # The robot south of the chair's corner, the spot north-east of it beyond the corner: the
+    # planner's waypoint (nearest the goal within 0.5 m) lies round the corner, the line to it
+    # through the chair's grown corner; the waypoint kept clear is on the path, short of it.
+    grid = map_grid(cells(), 0.0, 0.0)
+    start, spot = (2.65, 1.55), (3.05, 2.25)
+    plan = FastMarchingPlanner(grid, 0.2, clearance_m=0.6).plan(start, spot, 0.1)
+    assert plan.waypoint is not None and segment_crosses(grid, start, plan.waypoint)
+    kept = clear_waypoint(grid, start, plan.path, plan.waypoint, 0.5)
+    assert kept in plan.path and not segment_crosses(grid, start, kept)
+    assert math.dist(start, kept) >= 0.15  # it still leads on
+    # A line that crosses nothing keeps the planner's waypoint.
+    assert clear_waypoint(grid, (4.5, 1.0), ((4.5, 1.0), (4.5, 1.2)), (4.5, 1.4), 0.5) == (4.5, 1.4)
