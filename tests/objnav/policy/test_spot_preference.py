@@ -127,3 +127,27 @@ def test_round_a_corner_beside_the_robot_the_waypoint_keeps_clear_of_it() -> Non
     assert math.dist(start, kept) >= 0.15  # it still leads on
     # A line that crosses nothing keeps the planner's waypoint.
     assert clear_waypoint(grid, (4.5, 1.0), ((4.5, 1.0), (4.5, 1.2)), (4.5, 1.4), 0.5) == (4.5, 1.4)
+
+
+@pytest.mark.parametrize("revision", [SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT])
+def test_the_drive_to_the_spot_keeps_clear_from_the_next_revision_only(
+        revision: SearchRevision) -> None:
+    grid = map_grid(cells(), 0.0, 0.0)
+    config = PolicyConfig(target="cup", search_revision=revision)
+    navigator = Navigator(config)
+    rule = TargetRule(config, navigator)
+    memory = ObjectMemory()
+    start = (2.65, 1.55)
+    o = observe(0.0, *start, math.pi / 4, [("cup", 7, CUP)], grid=grid, depth=1.5)
+    navigator.observe(o)
+    memory.remember(o)
+    assert rule.act(o, memory) is not None
+    spot = rule._spots.spot if rule._spots is not None else None
+    assert spot is not None
+    plan = navigator.planner.plan(start, (spot.x, spot.y), 0.1)
+    assert plan.waypoint is not None
+    expected = (plan.waypoint if revision < SearchRevision.NEXT else
+                clear_waypoint(grid, start, plan.path, plan.waypoint, 0.5))
+    assert navigator._waypoint == expected
+    if revision >= SearchRevision.NEXT:
+        assert not segment_crosses(grid, start, expected)
