@@ -14,7 +14,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Detection, Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
-from objnav.policy.approach import Preference, Spot, approach_spots
+from objnav.policy.approach import Preference, Spot, approach_spots, line_of_sight
 from objnav.policy.base import (
     Observation,
     PolicyConfig,
@@ -62,6 +62,10 @@ SPOT_NEAR_M = 0.5
 NEAR_PROGRESS_M = 0.05
 NEAR_STALL_NS = 1_000_000_000
 PATH_STALL_NS = 4_000_000_000
+# SearchRevision.NEXT: on the way to the spot, within PolicyConfig.arrive_distance_m of the
+# target with a line of sight to it, the robot is there (and turns to the target), once within
+# GLANCED_M of a place.
+GLANCED_M = 0.3
 # ... and there, with the target in view, it creeps at this speed while the target is within
 # CREEP_AIM_RAD of the image's centre (turns to it first).
 CREEP_MPS = 0.15
@@ -467,6 +471,7 @@ class SpotApproach:
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
         self._prefer = Preference() if config.search_revision >= SearchRevision.NEXT else None
+        self._glanced: list[tuple[float, float]] = []  # NEXT: where _near_enough held
         self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
@@ -534,7 +539,8 @@ class SpotApproach:
             return self._without_spot(observation, seen, target)
         if not self.at_spot:
             distance = distance_to(observation, spot.x, spot.y)
-            if distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance):
+            if (distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance)
+                    and not self._near_enough(observation, seen, target)):
                 navigator = self.navigator
                 if navigator.status is PlanStatus.UNREACHABLE:
                     self._unreachable += 1
@@ -608,6 +614,30 @@ class SpotApproach:
         cost = self.navigator.cost
         along = self._drive_path.stalled_ns(stamp_ns, cost) if math.isfinite(cost) else straight
         return min(straight, along) > PATH_STALL_NS
+
+    def _near_enough(self, observation: Observation, seen: Detection | None,
+                     target: tuple[float, float]) -> bool:
+        """SearchRevision.NEXT, on the way to the spot with the target out of view: within
+        arrive_distance_m of it, with a line of sight to it on the map, and not within
+        GLANCED_M of a place this held before: there (the robot turns to the target). Driving
+        at a spot beside the target, the robot was within the success radius seconds before it
+        turned to look at the target."""
+        if self._prefer is None or seen is not None:
+            return False
+        if distance_to(observation, *target) > self.config.arrive_distance_m:
+            return False
+        x, y = observation.odom.pose.position[:2]
+        if any(math.hypot(x - gx, y - gy) <= GLANCED_M for gx, gy in self._glanced):
+            return False
+        grid = self.navigator.grid
+        if not isinstance(grid, DepthMap | MapGrid):
+            return False
+        visible, _ = line_of_sight(grid.occupied_cells, grid.origin, grid.resolution,
+                                   np.array([x]), np.array([y]), target)
+        if not bool(visible[0]):
+            return False
+        self._glanced.append((x, y))
+        return True
 
     def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
         """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for

@@ -11,6 +11,7 @@ import pytest
 from scipy import ndimage
 
 from objnav.mapping.grid import OCCUPIED, MapGrid
+from objnav.messages import convert as c
 from objnav.planning import FastMarchingPlanner
 from objnav.policy.approach import ROOM_M, STAND_M, Preference, Spot, approach_spots
 from objnav.policy.base import PolicyConfig, SearchRevision
@@ -151,3 +152,34 @@ def test_the_drive_to_the_spot_keeps_clear_from_the_next_revision_only(
     assert navigator._waypoint == expected
     if revision >= SearchRevision.NEXT:
         assert not segment_crosses(grid, start, expected)
+
+
+def glance(revision: SearchRevision) -> tuple[Spot, list[c.Velocity]]:
+    """The cup seen from the south-east, 1.6 m off (the spot chosen), then the robot, facing
+    east, 0.78 m from it with the cup (north-west of it) out of view: the spot, and the
+    commands after the first."""
+    grid = map_grid(cells(), 0.0, 0.0)
+    config = PolicyConfig(target="cup", search_revision=revision)
+    navigator = Navigator(config)
+    rule = TargetRule(config, navigator)
+    memory = ObjectMemory()
+    commands = []
+    for k in range(6):
+        o = (observe(0.0, 4.2, 1.6, 2.1, [("cup", 7, CUP)], grid=grid, depth=1.5) if k == 0 else
+             observe(k / 10, 3.45, 2.35, 0.0, grid=grid))
+        navigator.observe(o)
+        memory.remember(o)
+        step = rule.act(o, memory)
+        assert step is not None
+        commands.append(step.velocity)
+    assert rule._spots is not None and rule._spots.spot is not None
+    return rule._spots.spot, commands[1:]
+
+
+def test_near_enough_to_the_target_on_the_way_the_robot_turns_to_look_at_it() -> None:
+    spot, commands = glance(SearchRevision.NEXT)
+    assert math.dist((spot.x, spot.y), (3.45, 2.35)) > 0.2  # not at the spot
+    # Turning left, in place, to the cup; revision 3 turns right, to its spot's waypoint.
+    assert all(v.linear == 0.0 and v.angular > 0 for v in commands)
+    _, old = glance(SearchRevision.GIVEN_UP_KEPT)
+    assert all(v.angular < 0 for v in old)
