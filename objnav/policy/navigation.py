@@ -5,6 +5,7 @@ in view or remembered is approached, as by the paper's decision node."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -13,7 +14,7 @@ import numpy as np
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Detection, Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
-from objnav.policy.approach import Spot, approach_spots
+from objnav.policy.approach import Preference, Spot, approach_spots, line_of_sight
 from objnav.policy.base import (
     Observation,
     PolicyConfig,
@@ -61,6 +62,10 @@ SPOT_NEAR_M = 0.5
 NEAR_PROGRESS_M = 0.05
 NEAR_STALL_NS = 1_000_000_000
 PATH_STALL_NS = 4_000_000_000
+# SearchRevision.NEXT: on the way to the spot, within PolicyConfig.arrive_distance_m of the
+# target with a line of sight to it, the robot is there (and turns to the target), once within
+# GLANCED_M of a place.
+GLANCED_M = 0.3
 # ... and there, with the target in view, it creeps at this speed while the target is within
 # CREEP_AIM_RAD of the image's centre (turns to it first).
 CREEP_MPS = 0.15
@@ -136,11 +141,14 @@ class Navigator:
         return self.planner.grid
 
     def drive_to(self, observation: Observation, x: float, y: float, radius_m: float,
-                 room_m: float | None = None) -> Velocity:
+                 room_m: float | None = None, keep_clear: bool = False) -> Velocity:
         """Toward (x, y) along the fast-marching path (replanned every REPLAN_NS, when the goal
         changes or the waypoint is reached); straight at it when no path is known. The free
         depth a heading needs to be driven grows with the distance to the goal up to 1 m;
-        ``room_m`` caps that distance (near furniture, where the path winds)."""
+        ``room_m`` caps that distance (near furniture, where the path winds). ``keep_clear``
+        (SearchRevision.NEXT's last metre): the waypoint is the farthest point of the path
+        within the planner's lookahead that a straight line from the robot reaches without
+        crossing an obstacle (``clear_waypoint``)."""
         ox, oy = observation.odom.pose.position[:2]
         due = (self._waypoint is None or observation.stamp_ns - self._planned_at >= REPLAN_NS
                or math.hypot(self._waypoint[0] - ox, self._waypoint[1] - oy) < 0.2
@@ -150,6 +158,9 @@ class Navigator:
             self.status, self.cost = plan.status, plan.cost
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
+            if keep_clear and reachable and plan.waypoint is not None:
+                self._waypoint = clear_waypoint(self.grid, (ox, oy), plan.path, plan.waypoint,
+                                                self.planner.lookahead_m)
             self.path = plan.path if reachable else None
             self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
         wx, wy = self._waypoint if self._waypoint is not None else (x, y)
@@ -193,6 +204,45 @@ class Navigator:
     @property
     def backing_off(self) -> bool:
         return self._backing_until is not None
+
+
+def clear_waypoint(grid: PlanningGrid, start: tuple[float, float],
+                   path: tuple[tuple[float, float], ...], waypoint: tuple[float, float],
+                   lookahead_m: float) -> tuple[float, float]:
+    """``waypoint`` if the straight line to it from ``start`` crosses no occupied cell, else the
+    farthest point of ``path`` within ``lookahead_m`` along it that such a line reaches (the
+    next one if none does). The planner's waypoint is the cell nearest the goal within its
+    lookahead: round the corner of a chair beside the robot, below the camera's view, the line
+    to it cut through the corner and the robot ran into the chair, 1.05 m from the cup."""
+    if _line_clear(grid, start, waypoint) or len(path) < 2:
+        return waypoint
+    travelled, best = 0.0, path[1]
+    for previous, point in itertools.pairwise(path):
+        travelled += math.dist(previous, point)
+        if travelled > lookahead_m:
+            break
+        if _line_clear(grid, start, point):
+            best = point
+    return best
+
+
+def _line_clear(grid: PlanningGrid, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether the segment a-b crosses no occupied cell of ``grid`` (the robot's own cell and
+    those within a cell of it aside: noise may have put a grown obstacle over it)."""
+    res = grid.resolution
+    count = max(2, math.ceil(math.dist(a, b) / (res / 2)) + 1)
+    along = np.linspace(0.0, 1.0, count)
+    xs, ys = a[0] + along * (b[0] - a[0]), a[1] + along * (b[1] - a[1])
+    xs, ys = xs[along * math.dist(a, b) > 1.5 * res], ys[along * math.dist(a, b) > 1.5 * res]
+    if xs.size == 0:
+        return True
+    rows, cols = grid.index(xs, ys)
+    r0, r1 = int(rows.min()), int(rows.max()) + 1
+    c0, c1 = int(cols.min()), int(cols.max()) + 1
+    if r0 < 0 or c0 < 0 or r1 > grid.cells or c1 > grid.cells:
+        return False
+    occupied = grid.occupied((r0, r1, c0, c1))
+    return not bool(occupied[rows - r0, cols - c0].any())
 
 
 def _stalled(mark: tuple[int, float, float] | None, stamp_ns: int, x: float, y: float,
@@ -420,6 +470,8 @@ class SpotApproach:
         self._drive_path = _Progress(0.2)  # SIDES_NEAR: along the planned path
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
+        self._prefer = Preference() if config.search_revision >= SearchRevision.NEXT else None
+        self._glanced: list[tuple[float, float]] = []  # NEXT: where _near_enough held
         self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
@@ -440,12 +492,12 @@ class SpotApproach:
             return
         ox, oy = observation.odom.pose.position[:2]
         spots = approach_spots(grid, (ox, oy), target, self.tried, self.config.robot_radius_m,
-                               CLEARANCE_M)
+                               CLEARANCE_M, self._prefer)
         if not spots and self.tried:
             # Every side tried: the map or the estimate may have changed since; again from all.
             self.tried.clear()
             spots = approach_spots(grid, (ox, oy), target, self.tried,
-                                   self.config.robot_radius_m, CLEARANCE_M)
+                                   self.config.robot_radius_m, CLEARANCE_M, self._prefer)
         self._chosen_at, self._chosen_for = observation.stamp_ns, target
         current = self.spot
         if current is not None and not moved and spots:
@@ -487,7 +539,8 @@ class SpotApproach:
             return self._without_spot(observation, seen, target)
         if not self.at_spot:
             distance = distance_to(observation, spot.x, spot.y)
-            if distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance):
+            if (distance >= SPOT_REACHED_M and not self._as_near_as_it_gets(stamp, distance)
+                    and not self._near_enough(observation, seen, target)):
                 navigator = self.navigator
                 if navigator.status is PlanStatus.UNREACHABLE:
                     self._unreachable += 1
@@ -497,7 +550,7 @@ class SpotApproach:
                 if self._drive_stalled(stamp, distance):
                     return self._give_up("no progress driving there")
                 return navigator.drive_to(observation, spot.x, spot.y, SPOT_REACHED_M / 2,
-                                          SPOT_ROOM_M)
+                                          SPOT_ROOM_M, keep_clear=self._prefer is not None)
             self.at_spot, self._facing_since = True, None
             self._creep.reset()
         # There: turn to the target, then creep at it by sight while that brings it closer.
@@ -561,6 +614,30 @@ class SpotApproach:
         cost = self.navigator.cost
         along = self._drive_path.stalled_ns(stamp_ns, cost) if math.isfinite(cost) else straight
         return min(straight, along) > PATH_STALL_NS
+
+    def _near_enough(self, observation: Observation, seen: Detection | None,
+                     target: tuple[float, float]) -> bool:
+        """SearchRevision.NEXT, on the way to the spot with the target out of view: within
+        arrive_distance_m of it, with a line of sight to it on the map, and not within
+        GLANCED_M of a place this held before: there (the robot turns to the target). Driving
+        at a spot beside the target, the robot was within the success radius seconds before it
+        turned to look at the target."""
+        if self._prefer is None or seen is not None:
+            return False
+        if distance_to(observation, *target) > self.config.arrive_distance_m:
+            return False
+        x, y = observation.odom.pose.position[:2]
+        if any(math.hypot(x - gx, y - gy) <= GLANCED_M for gx, gy in self._glanced):
+            return False
+        grid = self.navigator.grid
+        if not isinstance(grid, DepthMap | MapGrid):
+            return False
+        visible, _ = line_of_sight(grid.occupied_cells, grid.origin, grid.resolution,
+                                   np.array([x]), np.array([y]), target)
+        if not bool(visible[0]):
+            return False
+        self._glanced.append((x, y))
+        return True
 
     def _as_near_as_it_gets(self, stamp_ns: int, distance: float) -> bool:
         """SearchRevision.SIDES_NEAR: within SPOT_NEAR_M of the spot and no nearer for
