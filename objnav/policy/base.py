@@ -74,9 +74,10 @@ class SearchRevision(IntEnum):
     # is blocked by every wall, and a drive to its goal zone that gains nothing for 10 s gives
     # the zone up (objnav.policy.oracle).
     GIVEN_UP_KEPT = 3
+    NEXT = 4
 
 
-LATEST_SEARCH = SearchRevision.GIVEN_UP_KEPT
+LATEST_SEARCH = SearchRevision.NEXT
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
@@ -88,7 +89,7 @@ LATEST_SEARCH = SearchRevision.GIVEN_UP_KEPT
 # 0-5: 6/6 in 1055 s against 4/6 in 1381 s), semantic-frontier's slow starts took up to 111 s
 # less and its others the same; semantic's other targets (trials 0-2, other random draws) took
 # 140 s more in all.
-DEFAULT_SEARCH = SearchRevision.GIVEN_UP_KEPT
+DEFAULT_SEARCH = SearchRevision.NEXT
 
 
 @dataclass

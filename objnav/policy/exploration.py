@@ -38,6 +38,10 @@ class Frontier:
     # The frontier's cell nearest its centroid: where the robot goes to look past it.
     goal: tuple[float, float]
     goal_cell: tuple[int, int]  # (row, column) in the whole grid
+    # The unseen area (m²) within find_frontiers' gain_radius_m of the centroid that adjoins
+    # this frontier (unknown cells joined to its cells by unknown cells): what looking past it
+    # may show; 0 when not asked for.
+    gain_m2: float = 0.0
 
 
 def known_window(grid: FrontierGrid, margin_cells: int = 10) -> Window | None:
@@ -59,10 +63,11 @@ def frontier_cells(free: npt.NDArray[np.bool_], occupied: npt.NDArray[np.bool_])
     return np.asarray(free & beside)
 
 
-def find_frontiers(grid: FrontierGrid, min_cells: int = 6,
-                   window: Window | None = None) -> list[Frontier]:
+def find_frontiers(grid: FrontierGrid, min_cells: int = 6, window: Window | None = None,
+                   gain_radius_m: float | None = None) -> list[Frontier]:
     """The frontiers of ``grid`` (within ``window``, by default all that is known) with at least
-    ``min_cells`` cells, in a fixed order: largest first, then by position."""
+    ``min_cells`` cells, in a fixed order: largest first, then by position; with
+    ``gain_radius_m``, each with the unseen area it opens on (Frontier.gain_m2)."""
     window = window or known_window(grid)
     if window is None:
         return []
@@ -87,12 +92,71 @@ def find_frontiers(grid: FrontierGrid, min_cells: int = 6,
         pr, pc = rows[mine], cols[mine]
         nearest = int(np.argmin((pr - mr) ** 2 + (pc - mc) ** 2))
         gr, gc = int(pr[nearest]) + r0, int(pc[nearest]) + c0
+        gain = (0.0 if gain_radius_m is None else
+                unseen_beside(grid, pr + r0, pc + c0, (mr + r0, mc + c0), gain_radius_m))
         found.append(Frontier(
             cells=n,
             centroid=(origin + (mc + c0 + 0.5) * res, origin + (mr + r0 + 0.5) * res),
             goal=(origin + (gc + 0.5) * res, origin + (gr + 0.5) * res),
-            goal_cell=(gr, gc)))
+            goal_cell=(gr, gc), gain_m2=gain))
     return sorted(found, key=lambda f: (-f.cells, f.goal_cell))
+
+
+def unseen_beside(grid: FrontierGrid, rows: npt.NDArray[np.intp], cols: npt.NDArray[np.intp],
+                  centre: tuple[float, float], radius_m: float) -> float:
+    """The unknown area (m²) within ``radius_m`` of ``centre`` (row, column) joined to the
+    frontier cells (``rows``, ``cols``) by unknown cells (eight-neighbourhood): a doorway into an
+    unseen room opens on much, a gap under a table or beside a chair leg on little, and the
+    unknown beyond a wall (not joined) on nothing. Cells off the grid count as unknown."""
+    reach = math.ceil(radius_m / grid.resolution)
+    mr, mc = math.floor(centre[0] + 0.5), math.floor(centre[1] + 0.5)
+    r0, c0 = mr - reach - 1, mc - reach - 1
+    size = 2 * reach + 3
+    unknown = np.ones((size, size), dtype=bool)
+    a0, a1 = max(0, r0), min(grid.cells, r0 + size)
+    b0, b1 = max(0, c0), min(grid.cells, c0 + size)
+    if a0 < a1 and b0 < b1:
+        known = grid.free_cells[a0:a1, b0:b1] | grid.occupied_cells[a0:a1, b0:b1]
+        unknown[a0 - r0:a1 - r0, b0 - c0:b1 - c0] = ~known
+    yy, xx = np.mgrid[0:size, 0:size]
+    unknown &= np.hypot(yy - (centre[0] - r0), xx - (centre[1] - c0)) <= reach
+    labels, count = ndimage.label(unknown, structure=EIGHT)
+    if count == 0:
+        return 0.0
+    mine = np.zeros((size, size), dtype=bool)
+    lr, lc = rows - r0, cols - c0
+    inside = (lr >= 0) & (lr < size) & (lc >= 0) & (lc < size)
+    mine[lr[inside], lc[inside]] = True
+    touching = np.unique(labels[ndimage.binary_dilation(mine, structure=EIGHT) & unknown])
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    return float(sizes[touching[touching > 0]].sum()) * grid.resolution ** 2
+
+
+def in_sight(grid: FrontierGrid, start: tuple[float, float], end: tuple[float, float],
+             skip_m: float = 0.0, grown_m: float = 0.0) -> bool:
+    """Whether the straight line from ``start`` to ``end`` crosses no obstacle farther than
+    ``skip_m`` from ``start`` (the robot's own disc may lie under a grown obstacle). The grid's
+    obstacles are grown by ``grown_m``: a line through the grown rim alone (past a table's
+    corner, along a wall) is not blocked, only one through cells whose neighbours
+    ``grown_m`` less a cell away are all occupied too."""
+    length = math.dist(start, end)
+    res = grid.resolution
+    count = max(2, math.ceil(length / (res / 2)) + 1)
+    along = np.linspace(0.0, 1.0, count)
+    xs = start[0] + along * (end[0] - start[0])
+    ys = start[1] + along * (end[1] - start[1])
+    xs, ys = xs[along * length > skip_m], ys[along * length > skip_m]
+    core = max(0.0, grown_m - res)
+    for dx, dy in ((0.0, 0.0), (core, 0.0), (-core, 0.0), (0.0, core), (0.0, -core)):
+        rows = np.floor((ys + dy - grid.origin) / res).astype(np.intp)
+        cols = np.floor((xs + dx - grid.origin) / res).astype(np.intp)
+        inside = (rows >= 0) & (rows < grid.cells) & (cols >= 0) & (cols < grid.cells)
+        hit = np.zeros(xs.shape, dtype=bool)
+        hit[inside] = grid.occupied_cells[rows[inside], cols[inside]]
+        xs, ys = xs[hit], ys[hit]  # samples occupied at every offset so far
+        if xs.size == 0:
+            return True
+    return False
 
 
 @dataclass(frozen=True)

@@ -33,11 +33,20 @@ from objnav.policy.exploration import (
     FrontierGrid,
     TravelField,
     find_frontiers,
+    in_sight,
     known_window,
     travel_field,
 )
 from objnav.policy.memory import GivenUp, ObjectMemory, Remembered
-from objnav.policy.navigation import CLEARANCE_M, Navigator, TargetRule, distance_to, wrap
+from objnav.policy.navigation import (
+    CLEARANCE_M,
+    Navigator,
+    TargetRule,
+    bearing_to,
+    distance_to,
+    half_fov,
+    wrap,
+)
 from objnav.policy.random_move import RandomMoves, RandomMoveWeights
 from objnav.policy.random_search import RandomSearch
 
@@ -46,6 +55,11 @@ STUCK_NS = 6_000_000_000
 # A goal is given up as unreachable when this many plans in a row found no path to it.
 UNREACHABLE_PLANS = 3
 GIVEN_UP_NS = 60_000_000_000
+# SearchRevision.NEXT: a frontier in view this long from within FrontierWeights.seen_m that is
+# still a frontier cannot be seen past from here (the map takes a few frames to show it).
+SEEN_NS = 1_500_000_000
+# In view: this far inside the camera's half field of view.
+IN_VIEW_MARGIN_RAD = 0.15
 FRONTIER_CLASS = "frontier"
 LAST_RESORT = "nearest frontier"
 # Added to a class's share of a room type's images: a class never seen in a type's training
@@ -79,6 +93,18 @@ class FrontierWeights:
     given_up_m: float = 0.8
     # SearchRevision.GIVEN_UP_KEPT: this many goals given up near a place rule it out for good.
     given_up_for_good: int = 2
+    # SearchRevision.NEXT: a frontier's worth scales down with the unseen area it opens on
+    # (within gain_radius_m of it, joined to it by unseen cells) below gain_full_m2: the gaps
+    # behind table legs and chairs, with little behind them, no longer draw the robot round a
+    # room it has seen (on the SLAM map most frontiers open on 8-14 m², such gaps on under 0.1).
+    gain_radius_m: float = 2.5
+    gain_full_m2: float = 1.0
+    # SearchRevision.NEXT: a frontier goal within reach_m and in a straight line of sight is
+    # turned to before driving on (the camera clears it from afar, a frontier is cleared by
+    # seeing it, not by standing on it); one in view for SEEN_NS from within seen_m that is
+    # still there is given up as seen (what lies behind it is hidden from here).
+    reach_m: float = 2.5
+    seen_m: float = 1.5
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
@@ -150,6 +176,10 @@ class SemanticFrontierSearch:
         self._target_in_room = {place: shares.get(config.target, 0.0) / likeliest
                                 for place, shares in self._rooms.items()} if likeliest > 0 else {}
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
+        self._next = config.search_revision >= SearchRevision.NEXT
+        self._grid: FrontierGrid | None = None  # the latest step's
+        # SearchRevision.NEXT: the frontier goal in view and since when.
+        self._in_view: tuple[_Goal, int] | None = None
 
     @property
     def name(self) -> str:
@@ -188,7 +218,8 @@ class SemanticFrontierSearch:
         related = self._related_objects()
         self._rooms_near = {}
         scored: list[tuple[float, _Goal, Candidate]] = []
-        frontiers = find_frontiers(grid, w.min_frontier_cells, window)
+        frontiers = find_frontiers(grid, w.min_frontier_cells, window,
+                                   w.gain_radius_m if self._next else None)
         for index, frontier in enumerate(frontiers):
             scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
                                                    related))
@@ -233,6 +264,8 @@ class SemanticFrontierSearch:
                 promise, near = value, memory.class_name
         room, room_value = self._room_of(frontier.centroid)
         size = min(1.0, math.sqrt(frontier.cells / 20))
+        if self._next:
+            size *= min(1.0, frontier.gain_m2 / w.gain_full_m2)
         value = (w.frontier_base + promise + w.room_weight * room_value) * size
         score = value * math.exp(-distance / w.distance_scale_m)
         label = f"frontier near {near}" if near else FRONTIER_CLASS
@@ -311,6 +344,7 @@ class SemanticFrontierSearch:
         # The brain's map when it gives one (in the SLAM frame), else the one grown from depth.
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
                               else self._navigator.depth_map)
+        self._grid = grid
         decision = None
         if self._evaluated_at is None or observation.stamp_ns - self._evaluated_at >= EVALUATE_NS:
             self._evaluated_at = observation.stamp_ns
@@ -429,9 +463,15 @@ class SemanticFrontierSearch:
             self._unreachable += 1
             self._navigator.status = PlanStatus.OK  # counted once per plan
         unreachable = self._unreachable >= UNREACHABLE_PLANS and not goal.blind
-        if reached or stuck or unreachable:
-            self._unreachable = 0
-            why = "reached" if reached else "no progress" if stuck else "unreachable"
+        seen, turn = False, None
+        if self._next and goal.kind is _Kind.FRONTIER and not (reached or stuck or unreachable):
+            seen, turn = self._viewing(observation, goal, distance)
+        if turn is not None:
+            return Action(turn, decision)
+        if reached or stuck or unreachable or seen:
+            self._unreachable, self._in_view = 0, None
+            why = ("reached" if reached else "no progress" if stuck else "unreachable"
+                   if unreachable else "seen and still a frontier")
             self._goal, self._evaluated_at, self._progress = None, None, None
             if goal.kind is _Kind.OBJECT:
                 assert goal.memory is not None
@@ -457,6 +497,27 @@ class SemanticFrontierSearch:
             return Action(Velocity(), decision or note)
         radius = (w.object_arrive_m if goal.kind is _Kind.OBJECT else w.frontier_arrive_m) * 0.8
         return Action(self._navigator.drive_to(observation, goal.x, goal.y, radius), decision)
+
+    def _viewing(self, observation: Observation, goal: _Goal,
+                 distance: float) -> tuple[bool, Velocity | None]:
+        """SearchRevision.NEXT, a frontier goal: whether it counts as seen (in view for SEEN_NS
+        from within seen_m and still there), and the turn toward it when it is within reach and
+        in sight but not in view (None: drive on)."""
+        w = self.weights
+        here = observation.odom.pose.position[:2]
+        if (distance > w.reach_m or self._grid is None
+                or not in_sight(self._grid, (here[0], here[1]), (goal.x, goal.y),
+                                self.config.robot_radius_m + 0.05, self.config.robot_radius_m)):
+            self._in_view = None
+            return False, None
+        bearing = bearing_to(observation, goal.x, goal.y)
+        if abs(bearing) > half_fov(observation) - IN_VIEW_MARGIN_RAD:
+            self._in_view = None
+            return False, Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7, bearing))
+        if self._in_view is None or self._in_view[0] is not goal:
+            self._in_view = (goal, observation.stamp_ns)
+        return (distance <= w.seen_m
+                and observation.stamp_ns - self._in_view[1] >= SEEN_NS), None
 
     def _stuck(self, observation: Observation, distance: float) -> bool:
         if self._progress is None or distance < self._progress[1] - 0.2:

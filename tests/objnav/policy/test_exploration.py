@@ -11,6 +11,7 @@ from objnav.policy.exploration import (
     DepthMap,
     find_frontiers,
     frontier_cells,
+    in_sight,
     known_window,
     travel_field,
 )
@@ -111,3 +112,31 @@ def test_where_the_robot_stands_is_free() -> None:
     depth_map.visit(1.0, 0.0)  # the robot drove there: the points came from a drifted pose
     assert not depth_map.occupied_cells[rows[0], cols[0]]
     assert depth_map.free_cells[rows[0], cols[0]]
+
+
+def test_a_frontier_opens_on_the_unseen_area_joined_to_it() -> None:
+    # A 4 m x 3 m room, unknown all round beyond its walls: a doorway in the east wall onto
+    # 2 m of unknown, and a gap 0.3 m x 0.5 m never seen (behind a chair) against the west wall.
+    cells = room(4.0, 3.0)
+    cells[25:35, -5:] = FREE
+    cells[20:26, 5:15] = UNKNOWN
+    grid = map_grid(np.pad(cells, 40, constant_values=UNKNOWN), -2.0, -2.0)
+    frontiers = find_frontiers(grid, 6, gain_radius_m=2.5)
+    doorway = next(f for f in frontiers if f.goal[0] > 3.5)
+    gap = next(f for f in frontiers if f.goal[0] < 1.0)
+    # The doorway: about half the disc of 2.5 m beyond it; the gap: its own 60 cells, not the
+    # unknown beyond the west wall 0.25 m from it (not joined to it).
+    assert 7.0 < doorway.gain_m2 < math.pi * 2.5 ** 2
+    assert gap.gain_m2 == 60 * 0.05 ** 2
+    assert all(f.gain_m2 == 0.0 for f in find_frontiers(grid, 6))  # not asked for
+
+
+def test_a_line_of_sight_passes_the_grown_rim_but_not_an_obstacle() -> None:
+    # Grown by 0.2 m: a wall 0.1 m thick is 0.5 m of occupied cells, from x 2.0 to 2.5.
+    cells = np.full((40, 80), FREE, dtype=np.int8)
+    cells[:30, 40:50] = OCCUPIED
+    grid = map_grid(cells, 0.0, 0.0, inflated_m=0.2)
+    assert not in_sight(grid, (1.0, 0.5), (3.5, 0.5), grown_m=0.2)  # through the wall
+    assert in_sight(grid, (1.0, 1.45), (3.5, 1.45), grown_m=0.2)  # past its end, in the rim
+    assert not in_sight(grid, (1.0, 1.45), (3.5, 1.45))  # the rim counts when not told
+    assert in_sight(grid, (2.1, 1.0), (1.0, 1.0), skip_m=0.5)  # from inside the rim, outward

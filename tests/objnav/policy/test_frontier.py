@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pytest
 
 from objnav.mapping.grid import FREE, UNKNOWN
 from objnav.messages import convert as c
@@ -200,10 +201,66 @@ def test_the_last_resort_takes_the_frontiers_given_up_fewest_times_first() -> No
     assert new[:6] == [east, north, west] * 2
 
 
+def frontier_search_at(revision: SearchRevision) -> Policy:
+    return make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+        target="cup", model=load_model("paper-office"), search_revision=revision),
+        np.random.default_rng(0))
+
+
+def test_a_gap_with_little_unseen_behind_it_no_longer_draws_the_robot() -> None:
+    # open_room with a patch 0.6 m x 0.3 m against its south wall never seen (under a chair),
+    # 0.9 m from the robot; the doorways are 2.8 m and 3.2 m away.
+    cells = open_room()
+    cells[5:11, 70:82] = UNKNOWN
+    grid = map_grid(cells, -1.0, 0.0)
+    goals = {}
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+        actions, _ = look_round(frontier_search_at(revision), 2.8, 1.5, grid=grid)
+        chosen = actions[-1].decision
+        assert chosen is not None and chosen.mode is c.DecisionMode.EXPLORE_FRONTIER
+        assert chosen.goal is not None
+        goals[revision] = chosen.goal.position[:2]
+    assert goals[SearchRevision.GIVEN_UP_KEPT][1] < 1.0  # the gap, as it was
+    assert goals[SearchRevision.NEXT][0] < 0.5  # the nearer doorway
+
+
+def test_a_frontier_seen_from_near_that_stays_is_given_up() -> None:
+    # The map does not change: the west doorway, 1.2 m away and in view, stays a frontier. From
+    # revision NEXT on it is given up as seen after SEEN_NS; before, only for no progress
+    # (STUCK_NS) while the robot stands.
+    grid = map_grid(open_room(), -1.0, 0.0)
+    reasons: dict[SearchRevision, list[str]] = {}
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+        policy = frontier_search_at(revision)
+        actions, t = look_round(policy, 1.2, 1.5, grid=grid)
+        first = actions[-1].decision
+        assert first is not None and first.goal is not None and first.goal.position[0] < 0.5
+        reasons[revision] = []
+        for step in range(30):  # 3 s facing the doorway, standing
+            action = policy.act(observe(t + 0.1 * (step + 1), 1.2, 1.5, math.pi, grid=grid))
+            if action.decision is not None:
+                reasons[revision].append(action.decision.reason)
+    assert reasons[SearchRevision.GIVEN_UP_KEPT] == []
+    new = reasons[SearchRevision.NEXT]
+    assert new and new[0].endswith("seen and still a frontier: choosing again")
+
+
+def test_a_frontier_in_reach_and_sight_is_turned_to_before_driving() -> None:
+    # The west doorway 1.2 m behind the robot, in a straight line of sight: from revision NEXT
+    # on the robot turns to it on the spot; before, it drove along the path (steering round).
+    grid = map_grid(open_room(), -1.0, 0.0)
+    velocities = {}
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+        policy = frontier_search_at(revision)
+        _, t = look_round(policy, 1.2, 1.5, grid=grid)
+        velocities[revision] = policy.act(observe(t + 0.1, 1.2, 1.5, 0.0, grid=grid)).velocity
+    turn = velocities[SearchRevision.NEXT]
+    assert turn.linear == 0.0 and abs(turn.angular) == pytest.approx(1.82 * 0.7)
+    assert velocities[SearchRevision.GIVEN_UP_KEPT] != turn
+
+
 def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     import json
-
-    import pytest
 
     from objnav.episode import EpisodeConfig, episode_brain, model_bytes
     from objnav.policy.errors import PolicyError
