@@ -133,6 +133,17 @@ class _Goal:
     blind: bool = False  # chosen with no path on the map: not given up for that
 
 
+@dataclass
+class _Viewing:
+    """SearchRevision.NEXT: a frontier goal looked at: whether it has been in view since it was
+    chosen, for how long from within seen_m (steps in view, added up), and the latest step."""
+
+    goal: _Goal
+    stamp_ns: int
+    looked: bool = False
+    in_view_ns: int = 0
+
+
 class _Phase(Enum):
     LOOK = "look"
     GO = "go"
@@ -178,8 +189,8 @@ class SemanticFrontierSearch:
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
         self._next = config.search_revision >= SearchRevision.NEXT
         self._grid: FrontierGrid | None = None  # the latest step's
-        # SearchRevision.NEXT: the frontier goal in view and since when.
-        self._in_view: tuple[_Goal, int] | None = None
+        # SearchRevision.NEXT: the frontier goal being looked at (_Viewing).
+        self._view: _Viewing | None = None
 
     @property
     def name(self) -> str:
@@ -469,7 +480,7 @@ class SemanticFrontierSearch:
         if turn is not None:
             return Action(turn, decision)
         if reached or stuck or unreachable or seen:
-            self._unreachable, self._in_view = 0, None
+            self._unreachable, self._view = 0, None
             why = ("reached" if reached else "no progress" if stuck else "unreachable"
                    if unreachable else "seen and still a frontier")
             self._goal, self._evaluated_at, self._progress = None, None, None
@@ -501,23 +512,29 @@ class SemanticFrontierSearch:
     def _viewing(self, observation: Observation, goal: _Goal,
                  distance: float) -> tuple[bool, Velocity | None]:
         """SearchRevision.NEXT, a frontier goal: whether it counts as seen (in view for SEEN_NS
-        from within seen_m and still there), and the turn toward it when it is within reach and
-        in sight but not in view (None: drive on)."""
+        in all from within seen_m and still there), and the turn toward it when it is within
+        reach and in sight and has not been in view since it was chosen (None: drive on; once
+        looked at, the drive along the path is not turned away from again)."""
         w = self.weights
+        stamp = observation.stamp_ns
+        view = self._view
+        if view is None or view.goal is not goal:
+            view = self._view = _Viewing(goal, stamp)
+        step, view.stamp_ns = stamp - view.stamp_ns, stamp
         here = observation.odom.pose.position[:2]
         if (distance > w.reach_m or self._grid is None
                 or not in_sight(self._grid, (here[0], here[1]), (goal.x, goal.y),
                                 self.config.robot_radius_m + 0.05, self.config.robot_radius_m)):
-            self._in_view = None
             return False, None
         bearing = bearing_to(observation, goal.x, goal.y)
         if abs(bearing) > half_fov(observation) - IN_VIEW_MARGIN_RAD:
-            self._in_view = None
+            if view.looked:
+                return False, None
             return False, Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7, bearing))
-        if self._in_view is None or self._in_view[0] is not goal:
-            self._in_view = (goal, observation.stamp_ns)
-        return (distance <= w.seen_m
-                and observation.stamp_ns - self._in_view[1] >= SEEN_NS), None
+        view.looked = True
+        if distance <= w.seen_m:
+            view.in_view_ns += step
+        return view.in_view_ns >= SEEN_NS, None
 
     def _stuck(self, observation: Observation, distance: float) -> bool:
         if self._progress is None or distance < self._progress[1] - 0.2:
