@@ -257,6 +257,12 @@ def test_a_frontier_in_reach_and_sight_is_turned_to_before_driving() -> None:
     turn = velocities[SearchRevision.NEXT]
     assert turn.linear == 0.0 and abs(turn.angular) == pytest.approx(1.82 * 0.7)
     assert velocities[SearchRevision.GIVEN_UP_KEPT] != turn
+    # Once it has been in view, the drive along the path is not turned away from again.
+    policy = frontier_search_at(SearchRevision.NEXT)
+    _, t = look_round(policy, 1.2, 1.5, grid=grid)
+    policy.act(observe(t + 0.1, 1.2, 1.5, math.pi, grid=grid))
+    after = policy.act(observe(t + 0.2, 1.2, 1.5, 0.0, grid=grid)).velocity
+    assert after == velocities[SearchRevision.GIVEN_UP_KEPT]
 
 
 def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
