@@ -96,7 +96,7 @@ class FrontierWeights:
     # SearchRevision.NEXT: a frontier's worth scales down with the unseen area it opens on
     # (within gain_radius_m of it, joined to it by unseen cells) below gain_full_m2: the gaps
     # behind table legs and chairs, with little behind them, no longer draw the robot round a
-    # room it has seen (on the SLAM map most frontiers open on 8-14 m², such gaps on under 0.1).
+    # room it has seen (on the SLAM map most frontiers opened on 5-14 m², such a gap on 0.03).
     gain_radius_m: float = 2.5
     gain_full_m2: float = 1.0
     # SearchRevision.NEXT: a frontier goal within reach_m and in a straight line of sight is
