@@ -9,7 +9,7 @@ not leave). Of those, the cheapest: its travel distance plus OCCLUDED_WEIGHT per
 line inside the obstacle, so that the side where the target stands nearest the edge of its
 table wins over the side across the table or behind the chair pushed up to it.
 
-From SearchRevision.NEXT (``Preference``) a spot also pays for lying farther from the target than
+From SearchRevision.VIEW_AWARE (``Preference``) a spot also pays for lying farther from the target than
 STAND_M and for standing nearer the grown obstacles than ROOM_M: on the SLAM map, 0.1-0.2 m off
 the truth, the sides 0.9 m off at a table's corner or beside a chair drawn up to it had the robot
 held by that corner 1.05-1.07 m from the cup (the success radius is 1 m) and given up, one after
@@ -38,7 +38,7 @@ TARGET_CORE_M = 0.15
 TRIED_M = 0.4
 
 
-# SearchRevision.NEXT: a spot farther than STAND_M from the target costs NEAR_WEIGHT m of
+# SearchRevision.VIEW_AWARE: a spot farther than STAND_M from the target costs NEAR_WEIGHT m of
 # travel per metre beyond it (where the robot stops short of a spot, 0.2 m or so, it is still
 # within the success radius); one nearer than ROOM_M to a grown obstacle costs ROOM_WEIGHT m
 # per metre short of it (the map's error and an obstacle's corner out of the camera's view stop
@@ -51,7 +51,7 @@ ROOM_WEIGHT = 6.0
 
 @dataclass(frozen=True)
 class Preference:
-    """What a spot pays beyond its travel and occlusion (SearchRevision.NEXT)."""
+    """What a spot pays beyond its travel and occlusion (SearchRevision.VIEW_AWARE)."""
 
     stand_m: float = STAND_M
     near_weight: float = NEAR_WEIGHT

@@ -74,10 +74,27 @@ class SearchRevision(IntEnum):
     # is blocked by every wall, and a drive to its goal zone that gains nothing for 10 s gives
     # the zone up (objnav.policy.oracle).
     GIVEN_UP_KEPT = 3
-    NEXT = 4
+    # GIVEN_UP_KEPT with the robot using what its camera can see. The last metre mended for
+    # the SLAM map's error (objnav.policy.approach.Preference, navigation.SpotApproach): a spot
+    # pays 4 m of travel per metre beyond 0.6 m from the target and 6 m per metre within 0.2 m
+    # of a grown obstacle (the 0.9 m spots at a table's corner or beside a chair held the robot
+    # 1.05 m from the cup and were given up one after another); the drive to it steers at the
+    # farthest point of the path within the lookahead that a straight line reaches clear of
+    # obstacles (it cut round a chair's corner below the camera's view); within
+    # arrive_distance_m of the target with a line of sight on the map the robot counts as there
+    # and turns to look. The decision node's turns cut to what they can show
+    # (random_move.look_sweep): a turn on arrival goes the shorter way and only as far as brings
+    # into view the unknown cells beside the map's free space in reach (3.5 m at a related
+    # object, 2.5 m at a random goal) and in line of sight, none where there are none; after a
+    # turn at a related object the random moves start without their own. Semantic-frontier's
+    # frontiers are marked down when they open onto less than 1 m^2 of unseen floor (within
+    # 2.5 m, joined to them: gaps behind table legs and chairs); a frontier goal within 2.5 m
+    # and in line of sight is turned to until first in view; one in view for 1.5 s in all from
+    # within 1.5 m that is still a frontier is given up as seen (frontier, exploration).
+    VIEW_AWARE = 4
 
 
-LATEST_SEARCH = SearchRevision.NEXT
+LATEST_SEARCH = SearchRevision.VIEW_AWARE
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
@@ -89,7 +106,11 @@ LATEST_SEARCH = SearchRevision.NEXT
 # 0-5: 6/6 in 1055 s against 4/6 in 1381 s), semantic-frontier's slow starts took up to 111 s
 # less and its others the same; semantic's other targets (trials 0-2, other random draws) took
 # 140 s more in all.
-DEFAULT_SEARCH = SearchRevision.NEXT
+# VIEW_AWARE, against GIVEN_UP_KEPT on the same starts: the cup's first sighting to success
+# 25.9 -> 16.9 s (semantic-frontier, seeds 0-3) and 27.1 -> 12.6 s (semantic); semantic's
+# keyboard seeds 0-2 84.7 -> 55.5 s, teddy bear 0-5 1055 -> 906 s in all; semantic-frontier on
+# tuning scenes (generated:3 from seed 4000) 11/12, SPL 0.543 -> 12/12, 0.600.
+DEFAULT_SEARCH = SearchRevision.VIEW_AWARE
 
 
 @dataclass

@@ -55,7 +55,7 @@ STUCK_NS = 6_000_000_000
 # A goal is given up as unreachable when this many plans in a row found no path to it.
 UNREACHABLE_PLANS = 3
 GIVEN_UP_NS = 60_000_000_000
-# SearchRevision.NEXT: a frontier in view this long from within FrontierWeights.seen_m that is
+# SearchRevision.VIEW_AWARE: a frontier in view this long from within FrontierWeights.seen_m that is
 # still a frontier cannot be seen past from here (the map takes a few frames to show it).
 SEEN_NS = 1_500_000_000
 # In view: this far inside the camera's half field of view.
@@ -93,13 +93,13 @@ class FrontierWeights:
     given_up_m: float = 0.8
     # SearchRevision.GIVEN_UP_KEPT: this many goals given up near a place rule it out for good.
     given_up_for_good: int = 2
-    # SearchRevision.NEXT: a frontier's worth scales down with the unseen area it opens on
+    # SearchRevision.VIEW_AWARE: a frontier's worth scales down with the unseen area it opens on
     # (within gain_radius_m of it, joined to it by unseen cells) below gain_full_m2: the gaps
     # behind table legs and chairs, with little behind them, no longer draw the robot round a
     # room it has seen (on the SLAM map most frontiers opened on 5-14 m², such a gap on 0.03).
     gain_radius_m: float = 2.5
     gain_full_m2: float = 1.0
-    # SearchRevision.NEXT: a frontier goal within reach_m and in a straight line of sight is
+    # SearchRevision.VIEW_AWARE: a frontier goal within reach_m and in a straight line of sight is
     # turned to before driving on (the camera clears it from afar, a frontier is cleared by
     # seeing it, not by standing on it); one in view for SEEN_NS from within seen_m that is
     # still there is given up as seen (what lies behind it is hidden from here).
@@ -135,7 +135,7 @@ class _Goal:
 
 @dataclass
 class _Viewing:
-    """SearchRevision.NEXT: a frontier goal looked at: whether it has been in view since it was
+    """SearchRevision.VIEW_AWARE: a frontier goal looked at: whether it has been in view since it was
     chosen, for how long from within seen_m (steps in view, added up), and the latest step."""
 
     goal: _Goal
@@ -187,9 +187,9 @@ class SemanticFrontierSearch:
         self._target_in_room = {place: shares.get(config.target, 0.0) / likeliest
                                 for place, shares in self._rooms.items()} if likeliest > 0 else {}
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
-        self._next = config.search_revision >= SearchRevision.NEXT
+        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
         self._grid: FrontierGrid | None = None  # the latest step's
-        # SearchRevision.NEXT: the frontier goal being looked at (_Viewing).
+        # SearchRevision.VIEW_AWARE: the frontier goal being looked at (_Viewing).
         self._view: _Viewing | None = None
 
     @property
@@ -511,7 +511,7 @@ class SemanticFrontierSearch:
 
     def _viewing(self, observation: Observation, goal: _Goal,
                  distance: float) -> tuple[bool, Velocity | None]:
-        """SearchRevision.NEXT, a frontier goal: whether it counts as seen (in view for SEEN_NS
+        """SearchRevision.VIEW_AWARE, a frontier goal: whether it counts as seen (in view for SEEN_NS
         in all from within seen_m and still there), and the turn toward it when it is within
         reach and in sight and has not been in view since it was chosen (None: drive on; once
         looked at, the drive along the path is not turned away from again)."""

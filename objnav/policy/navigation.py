@@ -62,7 +62,7 @@ SPOT_NEAR_M = 0.5
 NEAR_PROGRESS_M = 0.05
 NEAR_STALL_NS = 1_000_000_000
 PATH_STALL_NS = 4_000_000_000
-# SearchRevision.NEXT: on the way to the spot, within PolicyConfig.arrive_distance_m of the
+# SearchRevision.VIEW_AWARE: on the way to the spot, within PolicyConfig.arrive_distance_m of the
 # target with a line of sight to it, the robot is there (and turns to the target), once within
 # GLANCED_M of a place.
 GLANCED_M = 0.3
@@ -146,7 +146,7 @@ class Navigator:
         changes or the waypoint is reached); straight at it when no path is known. The free
         depth a heading needs to be driven grows with the distance to the goal up to 1 m;
         ``room_m`` caps that distance (near furniture, where the path winds). ``keep_clear``
-        (SearchRevision.NEXT's last metre): the waypoint is the farthest point of the path
+        (SearchRevision.VIEW_AWARE's last metre): the waypoint is the farthest point of the path
         within the planner's lookahead that a straight line from the robot reaches without
         crossing an obstacle (``clear_waypoint``)."""
         ox, oy = observation.odom.pose.position[:2]
@@ -470,8 +470,8 @@ class SpotApproach:
         self._drive_path = _Progress(0.2)  # SIDES_NEAR: along the planned path
         self._near = _Progress(NEAR_PROGRESS_M)
         self._near_counts = config.search_revision >= SearchRevision.SIDES_NEAR
-        self._prefer = Preference() if config.search_revision >= SearchRevision.NEXT else None
-        self._glanced: list[tuple[float, float]] = []  # NEXT: where _near_enough held
+        self._prefer = Preference() if config.search_revision >= SearchRevision.VIEW_AWARE else None
+        self._glanced: list[tuple[float, float]] = []  # VIEW_AWARE: where _near_enough held
         self._blocked_since: int | None = None
         self._facing_since: int | None = None
         self._notes: list[str] = []
@@ -617,7 +617,7 @@ class SpotApproach:
 
     def _near_enough(self, observation: Observation, seen: Detection | None,
                      target: tuple[float, float]) -> bool:
-        """SearchRevision.NEXT, on the way to the spot with the target out of view: within
+        """SearchRevision.VIEW_AWARE, on the way to the spot with the target out of view: within
         arrive_distance_m of it, with a line of sight to it on the map, and not within
         GLANCED_M of a place this held before: there (the robot turns to the target). Driving
         at a spot beside the target, the robot was within the success radius seconds before it

@@ -9,7 +9,7 @@ from the free cells of the map instead, each weighted by how far it lies from th
 gives the doorways and the far ends of corridors their share, and keeps the robot from searching
 the same floor twice. There is no prior in it: which object might be where plays no part. The
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
-the whole surroundings. Since SearchRevision.NEXT the turn at a goal reached shows what the
+the whole surroundings. Since SearchRevision.VIEW_AWARE the turn at a goal reached shows what the
 map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
 """
 
@@ -67,7 +67,7 @@ class RandomMoveWeights:
     # draw sent the robot 10 m back across the flat, past the doorway just seen beside it.
     apart_cap_m: float = 3.0
     travel_scale_m: float = 4.0
-    # SearchRevision.NEXT: a look on arrival turns only as far as brings into view the unseen
+    # SearchRevision.VIEW_AWARE: a look on arrival turns only as far as brings into view the unseen
     # cells within look_unknown_m that the map's free space borders and a line of sight reaches
     # (look_sweep), the shorter way round; none where there are none.
     look_sweep: bool = True
@@ -108,7 +108,7 @@ class RandomMoves:
         self._looked = not self.weights.look_first
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
-        self._next = config.search_revision >= SearchRevision.NEXT
+        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._failures = 0  # goals given up in a row
 
@@ -127,7 +127,7 @@ class RandomMoves:
         self._kind, self._goal = None, None
 
     def looked_around(self) -> None:
-        """SearchRevision.NEXT: the owner has just looked around here (at a related object):
+        """SearchRevision.VIEW_AWARE: the owner has just looked around here (at a related object):
         the first move's turn would show the same again."""
         if self._next:
             self._looked = True
@@ -206,7 +206,7 @@ class RandomMoves:
 
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
-        something new (_unseen_near) before SearchRevision.NEXT, since just as far as the
+        something new (_unseen_near) before SearchRevision.VIEW_AWARE, since just as far as the
         unseen within reach needs (look_sweep)."""
         if not (self._next and self.weights.look_sweep):
             return FULL_TURN if self._unseen_near(observation) else 0.0
@@ -330,7 +330,7 @@ def look_sweep(grid: FrontierGrid, x: float, y: float, yaw: float, reach_m: floa
     (``half_view`` each side) every unknown cell within ``reach_m`` that borders the map's free
     space (what lies behind a wall does not) and that a line of sight reaches: signed (left
     positive), the shorter way round, at most FULL_TURN; 0 when there is none (everything in
-    reach is seen, or in view already). SearchRevision.NEXT's look-around: a full turn in the
+    reach is seen, or in view already). SearchRevision.VIEW_AWARE's look-around: a full turn in the
     middle of a room seen from the doorway, or in a corridor beside a wall, shows nothing."""
     res, origin = grid.resolution, grid.origin
     r0 = max(0, math.floor((y - reach_m - origin) / res) - 1)

@@ -7,7 +7,7 @@ re-evaluating while moving and switch when a clearly better object appears. Noth
 seen → a random move: a turn on the spot first, then to places drawn at random from the map's
 free space away from where the robot has been (objnav.policy.random_move).
 
-Since SearchRevision.NEXT the turns take no longer than what they can show: a turn on arrival
+Since SearchRevision.VIEW_AWARE the turns take no longer than what they can show: a turn on arrival
 (at an object or a random move's goal) goes the shorter way round and only as far as brings the
 unseen space within reach into view, and there is none where everything there is seen
 (random_move.look_sweep); the random moves' first turn is left out after a turn at an object.
@@ -45,7 +45,7 @@ class SemanticWeights:
     # SearchRevision.SIDES_FIRST: objects this close to one reached count as visited with it
     # (the turn there shows them too: not each worth a detour and a turn of its own).
     looked_at_m: float = 1.2
-    # SearchRevision.NEXT: the turn at an object reached brings into view the unseen cells within
+    # SearchRevision.VIEW_AWARE: the turn at an object reached brings into view the unseen cells within
     # this distance (the map's range: what a turn there can add), the shorter way round, and no
     # farther (objnav.policy.random_move.look_sweep); none where everything in it is seen.
     look_reach_m: float = 3.5
@@ -74,7 +74,7 @@ class SemanticSearch:
         self._goal_score = 0.0
         self._look_turned = 0.0
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
-        self._next = config.search_revision >= SearchRevision.NEXT
+        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._unreachable = 0
@@ -128,7 +128,7 @@ class SemanticSearch:
 
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at an object reached (rad, signed; 0: none): the paper's full turn before
-        SearchRevision.NEXT; since, as far as the unseen within look_reach_m needs."""
+        SearchRevision.VIEW_AWARE; since, as far as the unseen within look_reach_m needs."""
         if not self._next:
             return FULL_TURN
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)

@@ -214,23 +214,23 @@ def test_a_gap_with_little_unseen_behind_it_no_longer_draws_the_robot() -> None:
     cells[5:11, 70:82] = UNKNOWN
     grid = map_grid(cells, -1.0, 0.0)
     goals = {}
-    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.VIEW_AWARE):
         actions, _ = look_round(frontier_search_at(revision), 2.8, 1.5, grid=grid)
         chosen = actions[-1].decision
         assert chosen is not None and chosen.mode is c.DecisionMode.EXPLORE_FRONTIER
         assert chosen.goal is not None
         goals[revision] = chosen.goal.position[:2]
     assert goals[SearchRevision.GIVEN_UP_KEPT][1] < 1.0  # the gap, as it was
-    assert goals[SearchRevision.NEXT][0] < 0.5  # the nearer doorway
+    assert goals[SearchRevision.VIEW_AWARE][0] < 0.5  # the nearer doorway
 
 
 def test_a_frontier_seen_from_near_that_stays_is_given_up() -> None:
     # The map does not change: the west doorway, 1.2 m away and in view, stays a frontier. From
-    # revision NEXT on it is given up as seen after SEEN_NS; before, only for no progress
+    # revision VIEW_AWARE on it is given up as seen after SEEN_NS; before, only for no progress
     # (STUCK_NS) while the robot stands.
     grid = map_grid(open_room(), -1.0, 0.0)
     reasons: dict[SearchRevision, list[str]] = {}
-    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.VIEW_AWARE):
         policy = frontier_search_at(revision)
         actions, t = look_round(policy, 1.2, 1.5, grid=grid)
         first = actions[-1].decision
@@ -241,24 +241,24 @@ def test_a_frontier_seen_from_near_that_stays_is_given_up() -> None:
             if action.decision is not None:
                 reasons[revision].append(action.decision.reason)
     assert reasons[SearchRevision.GIVEN_UP_KEPT] == []
-    new = reasons[SearchRevision.NEXT]
+    new = reasons[SearchRevision.VIEW_AWARE]
     assert new and new[0].endswith("seen and still a frontier: choosing again")
 
 
 def test_a_frontier_in_reach_and_sight_is_turned_to_before_driving() -> None:
-    # The west doorway 1.2 m behind the robot, in a straight line of sight: from revision NEXT
+    # The west doorway 1.2 m behind the robot, in a straight line of sight: from revision VIEW_AWARE
     # on the robot turns to it on the spot; before, it drove along the path (steering round).
     grid = map_grid(open_room(), -1.0, 0.0)
     velocities = {}
-    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT):
+    for revision in (SearchRevision.GIVEN_UP_KEPT, SearchRevision.VIEW_AWARE):
         policy = frontier_search_at(revision)
         _, t = look_round(policy, 1.2, 1.5, grid=grid)
         velocities[revision] = policy.act(observe(t + 0.1, 1.2, 1.5, 0.0, grid=grid)).velocity
-    turn = velocities[SearchRevision.NEXT]
+    turn = velocities[SearchRevision.VIEW_AWARE]
     assert turn.linear == 0.0 and abs(turn.angular) == pytest.approx(1.82 * 0.7)
     assert velocities[SearchRevision.GIVEN_UP_KEPT] != turn
     # Once it has been in view, the drive along the path is not turned away from again.
-    policy = frontier_search_at(SearchRevision.NEXT)
+    policy = frontier_search_at(SearchRevision.VIEW_AWARE)
     _, t = look_round(policy, 1.2, 1.5, grid=grid)
     policy.act(observe(t + 0.1, 1.2, 1.5, math.pi, grid=grid))
     after = policy.act(observe(t + 0.2, 1.2, 1.5, 0.0, grid=grid)).velocity

@@ -150,7 +150,7 @@ def test_revision_3_draws_the_new_space_nearer_at_hand() -> None:
     assert all(x > 1.0 for x, _ in new) and len(set(new)) > 10  # away from the trail, at random
 
 
-# --- SearchRevision.NEXT ------------------------------------------------------------------------
+# --- SearchRevision.VIEW_AWARE ------------------------------------------------------------------------
 
 def sweep(cells: np.ndarray, x: float, y: float, yaw: float, reach: float = 2.5) -> float:
     return look_sweep(map_grid(cells, -1.0, -2.0), x, y, yaw, reach, math.pi / 6)
@@ -199,12 +199,12 @@ def arrival_looks(revision: SearchRevision, grid: MapGrid, seed: int = 5) -> lis
 
 
 def test_revision_next_turns_at_a_goal_no_farther_than_the_unseen_needs() -> None:
-    # A room open to the east: revision 3 makes full turns at the goals it reaches, NEXT
+    # A room open to the east: revision 3 makes full turns at the goals it reaches, VIEW_AWARE
     # turns part of the way (toward the open side) or not at all; both start with a full one.
     grid = box(unknown_beyond=4.0)
     first = "nothing related in view: looking around first"
     old = arrival_looks(SearchRevision.GIVEN_UP_KEPT, grid)
-    new = arrival_looks(SearchRevision.NEXT, grid)
+    new = arrival_looks(SearchRevision.VIEW_AWARE, grid)
     assert old[0] == first and new[0] == first
     assert all(r == "nothing related in view: there: looking around" for r in old[1:])
     assert len(old) >= 3

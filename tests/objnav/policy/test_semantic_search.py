@@ -128,7 +128,7 @@ def decisions_at_a_book(revision: SearchRevision, grid: MapGrid | None,
 def test_revision_next_makes_no_second_turn_for_the_random_moves() -> None:
     # Revision 3 turned round at the book, then round again as its random moves' first step.
     old = decisions_at_a_book(SearchRevision.GIVEN_UP_KEPT, None)
-    new = decisions_at_a_book(SearchRevision.NEXT, None)
+    new = decisions_at_a_book(SearchRevision.VIEW_AWARE, None)
     assert [d.mode for d in old[1:3]] == [c.DecisionMode.LOOK_AROUND] * 2
     assert "looking around first" in old[2].reason
     assert new[1].mode is c.DecisionMode.LOOK_AROUND and "at book" in new[1].reason
@@ -138,10 +138,10 @@ def test_revision_next_makes_no_second_turn_for_the_random_moves() -> None:
 
 def test_revision_next_turns_at_an_object_only_where_something_is_unseen() -> None:
     # The room round the book is all on the map: revision 3 turns round for better candidates,
-    # NEXT goes on to its next choice at once (a random move: nothing else is related).
+    # VIEW_AWARE goes on to its next choice at once (a random move: nothing else is related).
     room_seen = map_grid(room(6.0, 4.0), -1.0, -2.0)
     old = decisions_at_a_book(SearchRevision.GIVEN_UP_KEPT, room_seen)
-    new = decisions_at_a_book(SearchRevision.NEXT, room_seen)
+    new = decisions_at_a_book(SearchRevision.VIEW_AWARE, room_seen)
     assert old[1].mode is c.DecisionMode.LOOK_AROUND
     assert old[1].reason == "at book: turning around for better candidates"
     assert new[1].mode is c.DecisionMode.APPROACH_RELATED
@@ -151,12 +151,12 @@ def test_revision_next_turns_at_an_object_only_where_something_is_unseen() -> No
     # Unseen space to the north of the book: a part turn, the shorter way (left).
     open_north = room(6.0, 4.0)
     open_north[round(3.2 / 0.05):round(3.75 / 0.05), round(1.0 / 0.05):round(2.0 / 0.05)] = UNKNOWN
-    part = decisions_at_a_book(SearchRevision.NEXT, map_grid(open_north, -1.0, -2.0))
+    part = decisions_at_a_book(SearchRevision.VIEW_AWARE, map_grid(open_north, -1.0, -2.0))
     assert part[1].mode is c.DecisionMode.LOOK_AROUND and "degrees left" in part[1].reason
 
 
 def test_revision_next_reaches_the_kitchenette_cup_and_replays(tmp_path: Path) -> None:
-    # A whole episode on the SLAM map with NEXT's turns: the cup is still reached, and the log
+    # A whole episode on the SLAM map with VIEW_AWARE's turns: the cup is still reached, and the log
     # replays to the same bytes.
     scene = write(tmp_path, KITCHENETTE)
     log = tmp_path / "episode.mcap"
@@ -164,7 +164,7 @@ def test_revision_next_reaches_the_kitchenette_cup_and_replays(tmp_path: Path) -
         result = run_episode(EpisodeConfig(
             scene=str(scene), strategy=Strategy.SEMANTIC, target="cup", seed=2, max_time_s=30.0,
             min_start_distance_m=1.5, camera=CameraConfig(width=128, height=96),
-            search_revision=SearchRevision.NEXT), writer)
+            search_revision=SearchRevision.VIEW_AWARE), writer)
     assert result.outcome is Outcome.SUCCESS, result.summary_line()
     with LogReader(log) as reader:
         report = verify(reader, replay_log(reader))

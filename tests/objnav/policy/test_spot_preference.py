@@ -1,4 +1,4 @@
-"""The last metre from SearchRevision.NEXT: approach spots near the target, with room round them,
+"""The last metre from SearchRevision.VIEW_AWARE: approach spots near the target, with room round them,
 cost less than the far ones squeezed against a table's corner or a chair's (objnav.policy.approach
 .Preference); older revisions choose as before."""
 
@@ -103,7 +103,7 @@ def test_older_revisions_choose_the_side_they_chose_before() -> None:
                      SearchRevision.GIVEN_UP_KEPT):
         assert chosen(revision) == pytest.approx((old.x, old.y), abs=0.006)
     assert (old.x, old.y) == pytest.approx((2.875, 2.025))  # as revision 3 chose it
-    assert chosen(SearchRevision.NEXT) == pytest.approx((new.x, new.y), abs=0.006)
+    assert chosen(SearchRevision.VIEW_AWARE) == pytest.approx((new.x, new.y), abs=0.006)
 
 
 def segment_crosses(grid: MapGrid, a: tuple[float, float], b: tuple[float, float]) -> bool:
@@ -130,7 +130,7 @@ def test_round_a_corner_beside_the_robot_the_waypoint_keeps_clear_of_it() -> Non
     assert clear_waypoint(grid, (4.5, 1.0), ((4.5, 1.0), (4.5, 1.2)), (4.5, 1.4), 0.5) == (4.5, 1.4)
 
 
-@pytest.mark.parametrize("revision", [SearchRevision.GIVEN_UP_KEPT, SearchRevision.NEXT])
+@pytest.mark.parametrize("revision", [SearchRevision.GIVEN_UP_KEPT, SearchRevision.VIEW_AWARE])
 def test_the_drive_to_the_spot_keeps_clear_from_the_next_revision_only(
         revision: SearchRevision) -> None:
     grid = map_grid(cells(), 0.0, 0.0)
@@ -147,10 +147,10 @@ def test_the_drive_to_the_spot_keeps_clear_from_the_next_revision_only(
     assert spot is not None
     plan = navigator.planner.plan(start, (spot.x, spot.y), 0.1)
     assert plan.waypoint is not None
-    expected = (plan.waypoint if revision < SearchRevision.NEXT else
+    expected = (plan.waypoint if revision < SearchRevision.VIEW_AWARE else
                 clear_waypoint(grid, start, plan.path, plan.waypoint, 0.5))
     assert navigator._waypoint == expected
-    if revision >= SearchRevision.NEXT:
+    if revision >= SearchRevision.VIEW_AWARE:
         assert not segment_crosses(grid, start, expected)
 
 
@@ -177,7 +177,7 @@ def glance(revision: SearchRevision) -> tuple[Spot, list[c.Velocity]]:
 
 
 def test_near_enough_to_the_target_on_the_way_the_robot_turns_to_look_at_it() -> None:
-    spot, commands = glance(SearchRevision.NEXT)
+    spot, commands = glance(SearchRevision.VIEW_AWARE)
     assert math.dist((spot.x, spot.y), (3.45, 2.35)) > 0.2  # not at the spot
     # Turning left, in place, to the cup; revision 3 turns right, to its spot's waypoint.
     assert all(v.linear == 0.0 and v.angular > 0 for v in commands)
