@@ -7,6 +7,12 @@ queries against all train descriptors at a time, on 64-bit words (XOR and a hard
 popcount): about 1.5 times as fast at ORB's 32 bytes, which is most of the SLAM's time per
 frame. The train side is packed once per keyframe (``pack``) and reused on every frame that
 matches against it.
+
+A block holds a whole frame's keypoints (up to 1024): fewer, larger numpy calls. Each word's
+XOR copies the query word across its row first and XORs the train word in place: numpy's XOR
+with a column broadcast along the row (a zero inner stride) is slower than a broadcast copy
+followed by an XOR of two rows that both run contiguously (0.66 against 0.76 ns a pair and
+word here). Together about 15 % less time on a sim episode's matching, the same distances.
 """
 
 from __future__ import annotations
@@ -16,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-# Queries per block: a block's distances (block x train, 16 bits each) stay in the L2 cache.
-_BLOCK = 128
+# Queries per block: a frame's keypoints at 320x240 (600) and 640x480 (2400 in three blocks);
+# larger blocks were faster than ones whose scratch (block x train words) fits the L2 cache.
+_BLOCK = 1024
 _WORD_BYTES = 8
 
 
@@ -98,7 +105,8 @@ def _block(rows: npt.NDArray[np.uint64], columns: npt.NDArray[np.uint64],
     n = len(rows)
     d, x, c = distance[:n], bits[:n], ones[:n]
     for word in range(columns.shape[0]):
-        np.bitwise_xor(rows[:, word:word + 1], columns[word], out=x)
+        np.copyto(x, rows[:, word:word + 1])
+        np.bitwise_xor(x, columns[word], out=x)
         if word == 0 and d.dtype == np.uint8:
             np.bitwise_count(x, out=d)
         elif word == 0:

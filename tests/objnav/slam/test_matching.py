@@ -89,3 +89,42 @@ def test_a_single_train_descriptor_and_mismatched_widths_are_refused() -> None:
         nearest_two(one, one)
     with pytest.raises(ValueError, match="words"):
         nearest_two(pack(np.zeros((3, 32), dtype=np.uint8)), pack(np.zeros((3, 16), np.uint8)))
+
+
+def _first_numpy_matcher(query: np.ndarray, train: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first numpy matcher's computation (blocks of 128 queries, each word's XOR with the
+    query word broadcast down its column), in 64-bit sums: the faster one must change nothing."""
+    rows, columns = pack(query).rows, pack(train).columns
+    first, second, nearest = [], [], []
+    for start in range(0, len(rows), 128):
+        block = rows[start:start + 128]
+        d = np.zeros((len(block), columns.shape[1]), dtype=np.int64)
+        for word in range(columns.shape[0]):
+            d += np.bitwise_count(np.bitwise_xor(block[:, word:word + 1], columns[word]))
+        best = d.argmin(axis=1)
+        index = np.arange(len(block))
+        first.append(d[index, best])
+        nearest.append(best)
+        d[index, best] = np.iinfo(d.dtype).max
+        second.append(d.min(axis=1))
+    return np.concatenate(first), np.concatenate(second), np.concatenate(nearest)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_matcher_finds_what_its_first_version_found_across_block_edges(seed: int) -> None:
+    # Frames of up to 2500 keypoints (640x480 has 2400): several of the 1024-query blocks, the
+    # last one partial; few distinct descriptors with few flipped bits, so ties abound.
+    rng = np.random.default_rng(100 + seed)
+    alphabet = rng.integers(0, 256, (int(rng.integers(1, 6)), 32), dtype=np.uint8)
+    def draw(count: int) -> np.ndarray:
+        flips = np.packbits(rng.random((count, 256)) < rng.uniform(0.0, 0.08), axis=1)
+        return alphabet[rng.integers(0, len(alphabet), count)] ^ flips
+    query, train = draw(int(rng.integers(1000, 2500))), draw(int(rng.integers(2, 700)))
+    found = nearest_two(pack(query), pack(train))
+    first, second, nearest = _first_numpy_matcher(query, train)
+    np.testing.assert_array_equal(found.first, first)
+    np.testing.assert_array_equal(found.second, second)
+    np.testing.assert_array_equal(found.nearest, nearest)
+    reference = _reference(query, train)
+    np.testing.assert_array_equal(found.nearest, reference[2])
