@@ -4,15 +4,16 @@ K=2)`` finds them (equal distances: the lower train index first).
 
 OpenCV computes the distances pair by pair, one call per pair; here numpy does it a block of
 queries against all train descriptors at a time, on 64-bit words (XOR and a hardware
-popcount): about 1.5 times as fast at ORB's 32 bytes, which is most of the SLAM's time per
-frame. The train side is packed once per keyframe (``pack``) and reused on every frame that
-matches against it.
+popcount): 1.4 times as fast at ORB's 32 bytes when measured first, as fast on a later, busier
+machine (docs/architecture.md); matching is most of the SLAM's time per frame. The train side
+is packed once per keyframe (``pack``) and reused on every frame that matches against it.
 
 A block holds a whole frame's keypoints (up to 1024): fewer, larger numpy calls. Each word's
 XOR copies the query word across its row first and XORs the train word in place: numpy's XOR
 with a column broadcast along the row (a zero inner stride) is slower than a broadcast copy
 followed by an XOR of two rows that both run contiguously (0.66 against 0.76 ns a pair and
-word here). Together about 15 % less time on a sim episode's matching, the same distances.
+word here). Together 15 % less time on a sim episode's calls timed alone, 6 % within the
+episode; the same distances.
 """
 
 from __future__ import annotations
