@@ -52,6 +52,14 @@ from objnav.policy.random_search import RandomSearch
 
 EVALUATE_NS = 1_000_000_000
 STUCK_NS = 6_000_000_000
+# Closer by this much (in a straight line; SearchRevision.NEXT: or along the planned path) is
+# progress toward a goal.
+PROGRESS_M = 0.2
+# SearchRevision.NEXT: a frontier goal that moved this far since the last progress while the robot
+# moved this far too receded before it (the map grew as it drove): progress, measured afresh to
+# where the goal is now. Both are asked for: a goal that jumps with the map's noise while the
+# robot stands still is no progress.
+RECEDED_M = 0.3
 # A goal is given up as unreachable when this many plans in a row found no path to it.
 UNREACHABLE_PLANS = 3
 GIVEN_UP_NS = 60_000_000_000
@@ -105,13 +113,20 @@ class FrontierWeights:
     # still there is given up as seen (what lies behind it is hidden from here).
     reach_m: float = 2.5
     seen_m: float = 1.5
+    # SearchRevision.NEXT: a candidate costs, on top of its travel, the travel the robot forgoes
+    # while it turns in place to face it (|bearing| / max_angular_rps * max_linear_mps, times
+    # this): a goal behind the robot costs up to 0.45 m more than one ahead, so that of two
+    # frontiers of like worth the one ahead is driven to (a third of the goals in the last
+    # protocol lay more than 90 degrees behind the robot).
+    turn_weight: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
             if isinstance(value, bool):
                 continue
             # Scales and distances divide or bound: zero or less, NaN or inf make no search.
-            positive = name not in ("frontier_base", "room_weight", "min_relatedness")
+            positive = name not in ("frontier_base", "room_weight", "min_relatedness",
+                                    "turn_weight")
             if not math.isfinite(value) or value < 0 or (positive and value == 0):
                 raise PolicyError(f"frontier weight {name} must be a finite number "
                                   f"{'above' if positive else 'at least'} 0, got {value}")
@@ -131,6 +146,21 @@ class _Goal:
     label: str
     memory: Remembered | None = None
     blind: bool = False  # chosen with no path on the map: not given up for that
+    # Its travel distance (m) on the map at the latest candidates: what progress along the path
+    # brings down (inf where unknown).
+    travel: float = math.inf
+
+
+@dataclass
+class _Progress:
+    """SearchRevision.NEXT: the last progress toward the goal: when, the straight distance and the
+    planned path's cost to it then (inf: no plan), and where the goal and the robot were."""
+
+    stamp_ns: int
+    distance: float
+    cost: float
+    goal: tuple[float, float]
+    here: tuple[float, float]
 
 
 @dataclass
@@ -172,6 +202,9 @@ class SemanticFrontierSearch:
         self._goal: _Goal | None = None
         self._evaluated_at: int | None = None
         self._progress: tuple[int, float] | None = None
+        self._progress_next: _Progress | None = None  # SearchRevision.NEXT's, instead
+        # SearchRevision.NEXT: no progress measured along the path too, turns cost travel.
+        self._revision_next = config.search_revision >= SearchRevision.NEXT
         self._given_up = GivenUp(
             self.weights.given_up_m, GIVEN_UP_NS,
             self.weights.given_up_for_good
@@ -179,6 +212,7 @@ class SemanticFrontierSearch:
         self._travel: TravelField | None = None  # the latest candidates' travel field
         self._unreachable = 0
         self._here = (0.0, 0.0)
+        self._yaw = 0.0
         self._decisions = DecisionCount()
         # The target's share of images per room type, scaled so that its likeliest type is 1.
         rooms = config.model.rooms if config.model is not None else {}
@@ -220,6 +254,7 @@ class SemanticFrontierSearch:
         w = self.weights
         ox, oy = observation.odom.pose.position[:2]
         self._here = (ox, oy)
+        self._yaw = observation.odom.pose.yaw
         window = known_window(grid)
         if window is None:
             return []
@@ -240,8 +275,10 @@ class SemanticFrontierSearch:
             distance = travel.nearest_within(memory.x, memory.y, w.object_arrive_m)
             if not math.isfinite(distance):
                 continue
-            score = relatedness * math.exp(-distance / w.distance_scale_m)
-            goal = _Goal(_Kind.OBJECT, memory.x, memory.y, score, memory.class_name, memory)
+            score = relatedness * math.exp(-(distance + self._turn_m(memory.x, memory.y))
+                                           / w.distance_scale_m)
+            goal = _Goal(_Kind.OBJECT, memory.x, memory.y, score, memory.class_name, memory,
+                         travel=distance)
             scored.append((score, goal, Candidate(memory.class_name, relatedness, score, distance,
                                                   (memory.x, memory.y, 0.0), memory.instance_id)))
         if not scored:
@@ -278,12 +315,22 @@ class SemanticFrontierSearch:
         if self._next:
             size *= min(1.0, frontier.gain_m2 / w.gain_full_m2)
         value = (w.frontier_base + promise + w.room_weight * room_value) * size
-        score = value * math.exp(-distance / w.distance_scale_m)
+        score = value * math.exp(-(distance + self._turn_m(gx, gy)) / w.distance_scale_m)
         label = f"frontier near {near}" if near else FRONTIER_CLASS
         if room:
             label += f" ({room}?)"
-        goal = _Goal(_Kind.FRONTIER, gx, gy, score, label, blind=travel is None)
+        goal = _Goal(_Kind.FRONTIER, gx, gy, score, label, blind=travel is None,
+                     travel=distance)
         return [(score, goal, Candidate(label, value, score, distance, (gx, gy, 0.0), index))]
+
+    def _turn_m(self, x: float, y: float) -> float:
+        """SearchRevision.NEXT: the travel (m) forgone while turning in place to face (x, y) from
+        the robot's heading at the latest candidates (0 before the revision)."""
+        if not self._revision_next:
+            return 0.0
+        bearing = wrap(math.atan2(y - self._here[1], x - self._here[0]) - self._yaw)
+        return (self.weights.turn_weight * abs(bearing) / self.config.max_angular_rps
+                * self.config.max_linear_mps)
 
     def _room_of(self, where: tuple[float, float]) -> tuple[str, float]:
         """The likeliest room type round ``where`` given the objects remembered within
@@ -387,7 +434,7 @@ class SemanticFrontierSearch:
             return None
         _, _, distance, (gx, gy) = min(options)
         self._goal = _Goal(_Kind.FRONTIER, gx, gy, 0.0, LAST_RESORT, blind=True)
-        self._phase, self._progress, self._unreachable = _Phase.GO, None, 0
+        self._phase, self._progress, self._progress_next, self._unreachable = _Phase.GO, None, None, 0
         return self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
                             f"no frontier or related object left: the {LAST_RESORT}, "
                             f"{distance:.1f} m away", [])
@@ -428,6 +475,7 @@ class SemanticFrontierSearch:
                 current = None
             else:
                 current.score, current.x, current.y = same.score, same.x, same.y
+                current.travel = same.travel
         if not candidates:
             if self._goal is None or self._goal.label != LAST_RESORT:  # kept while nothing else
                 self._goal = None
@@ -438,7 +486,7 @@ class SemanticFrontierSearch:
             self._goal = current
             return None
         previous = self._goal
-        self._goal, self._progress, self._unreachable = best, None, 0
+        self._goal, self._progress, self._progress_next, self._unreachable = best, None, None, 0
         self._phase = _Phase.GO
         mode = (DecisionMode.EXPLORE_FRONTIER if best.kind is _Kind.FRONTIER
                 else DecisionMode.APPROACH_RELATED)
@@ -469,7 +517,8 @@ class SemanticFrontierSearch:
         distance = distance_to(observation, goal.x, goal.y)
         arrive = w.object_arrive_m if goal.kind is _Kind.OBJECT else w.frontier_arrive_m
         reached = distance < arrive
-        stuck = self._stuck(observation, distance)
+        stuck = (self._stalled(observation, goal, distance) if self._revision_next
+                 else self._stuck(observation, distance))
         if self._navigator.status is PlanStatus.UNREACHABLE:
             self._unreachable += 1
             self._navigator.status = PlanStatus.OK  # counted once per plan
@@ -484,6 +533,7 @@ class SemanticFrontierSearch:
             why = ("reached" if reached else "no progress" if stuck else "unreachable"
                    if unreachable else "seen and still a frontier")
             self._goal, self._evaluated_at, self._progress = None, None, None
+            self._progress_next = None
             if goal.kind is _Kind.OBJECT:
                 assert goal.memory is not None
                 goal.memory.visited = True
@@ -537,10 +587,34 @@ class SemanticFrontierSearch:
         return view.in_view_ns >= SEEN_NS, None
 
     def _stuck(self, observation: Observation, distance: float) -> bool:
-        if self._progress is None or distance < self._progress[1] - 0.2:
+        if self._progress is None or distance < self._progress[1] - PROGRESS_M:
             self._progress = (observation.stamp_ns, distance)
             return False
         return observation.stamp_ns - self._progress[0] > STUCK_NS
+
+    def _stalled(self, observation: Observation, goal: _Goal, distance: float) -> bool:
+        """SearchRevision.NEXT's no progress: STUCK_NS without PROGRESS_M closer in a straight line
+        or along the planned path (a path round a table need not near the goal in a straight
+        line), nor the goal receding before the moving robot (RECEDED_M). Before, only the
+        straight line counted, to a frontier that moved every second as the map grew: 45 of
+        the last protocol's 89 goals given up for no progress were given up at full speed."""
+        here = observation.odom.pose.position[:2]
+        where = (float(here[0]), float(here[1]))
+        cost = goal.travel
+        mark = self._progress_next
+        if mark is not None:
+            closer = distance < mark.distance - PROGRESS_M
+            along = math.isfinite(cost) and math.isfinite(mark.cost) and cost < mark.cost - PROGRESS_M
+            receded = (math.dist(mark.goal, (goal.x, goal.y)) >= RECEDED_M
+                       and math.dist(mark.here, where) >= RECEDED_M
+                       and math.dist(where, (goal.x, goal.y)) >= math.dist(where, mark.goal))
+            if not (closer or along or receded):
+                if math.isfinite(cost) and not math.isfinite(mark.cost):
+                    mark.cost = cost  # the first travel known since the last progress
+                return observation.stamp_ns - mark.stamp_ns > STUCK_NS
+        self._progress_next = _Progress(observation.stamp_ns, distance, cost, (goal.x, goal.y),
+                                        where)
+        return False
 
     def _wander(self, observation: Observation, why: str,
                 decision: Decision | None = None) -> Action:

@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from objnav.mapping.grid import FREE, UNKNOWN
+from objnav.mapping.grid import FREE, UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import Policy, PolicyConfig, Strategy, make_policy
 from objnav.policy.base import Action, SearchRevision
 from objnav.semantic.paper import load_model
-from tests.objnav.policy.observations import map_grid, observe, room
+from tests.objnav.policy.observations import ahead, map_grid, observe, room
 
 
 def frontier_search() -> Policy:
@@ -288,3 +288,75 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
         apply_setting(config, "frontier.room_weight", "-1")
+
+
+def test_a_frontier_receding_before_the_robot_driving_at_speed_is_not_given_up() -> None:
+    # A corridor whose far end the map shows only 2.2 m ahead of the robot, which drives down it
+    # at full speed: the frontier goal recedes 0.26 m every second and the straight distance to
+    # it never shrinks. VIEW_AWARE gave it up for no progress after STUCK_NS; from NEXT on the
+    # receding goal is progress.
+    from objnav.policy.frontier import STUCK_NS
+
+    def corridor(x: float) -> MapGrid:
+        return map_grid(room(14.0, 1.5, unknown_beyond=x + 1.0 + 2.2), -1.0, 0.0)
+
+    reasons: dict[SearchRevision, list[str]] = {}
+    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.NEXT):
+        policy = frontier_search_at(revision)
+        actions, t = look_round(policy, 0.0, 0.75, grid=corridor(0.0))
+        first = actions[-1].decision
+        assert first is not None and first.goal is not None and first.goal.position[0] > 1.5
+        reasons[revision] = []
+        x = 0.0
+        for step in range(round(2.5 * STUCK_NS / 1e8)):
+            x = 0.026 * step
+            grid = corridor(x)
+            action = policy.act(observe(t + 0.1 * (step + 1), x, 0.75, 0.0, grid=grid,
+                                        front=ahead(grid, x, 0.75, 0.0)))
+            if action.decision is not None:
+                reasons[revision].append(action.decision.reason)
+    assert any(r.endswith("no progress: choosing again") for r in reasons[SearchRevision.VIEW_AWARE])
+    assert not any("no progress" in r for r in reasons[SearchRevision.NEXT])
+
+
+def test_a_frontier_that_moves_while_the_robot_stands_is_still_no_progress() -> None:
+    # The corridor's far end flickers between 2.2 m and 2.7 m ahead of a robot that does not
+    # move (held by what the map does not show): the goal moves, but that is no progress.
+    def corridor(reach: float) -> MapGrid:
+        return map_grid(room(14.0, 1.5, unknown_beyond=1.0 + reach), -1.0, 0.0)
+
+    policy = frontier_search_at(SearchRevision.NEXT)
+    _, t = look_round(policy, 0.0, 0.75, grid=corridor(2.2))
+    reasons = []
+    for step in range(100):
+        grid = corridor(2.2 if (step // 10) % 2 == 0 else 2.7)
+        action = policy.act(observe(t + 0.1 * (step + 1), 0.0, 0.75, 0.0, grid=grid))
+        if action.decision is not None:
+            reasons.append(action.decision.reason)
+    assert any(r.endswith("no progress: choosing again") for r in reasons)
+
+
+def test_from_next_on_a_frontier_behind_the_robot_costs_more_than_one_ahead() -> None:
+    # open_room from its middle: the doorways at either end are as far by travel. VIEW_AWARE
+    # takes the same one whichever way the robot faces; from NEXT on, the one ahead.
+    from objnav.policy.frontier import SemanticFrontierSearch
+
+    grid = map_grid(open_room(), -1.0, 0.0)
+    chosen: dict[tuple[SearchRevision, float], tuple[float, float]] = {}
+    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.NEXT):
+        for yaw in (0.0, math.pi):
+            policy = frontier_search_at(revision)
+            assert isinstance(policy, SemanticFrontierSearch)
+            candidates = policy.candidates(observe(0.0, 3.0, 1.5, yaw, grid=grid), grid)
+            frontiers = [(score, goal.x) for score, goal, _ in candidates]
+            east = max(frontiers, key=lambda f: f[1])
+            west = min(frontiers, key=lambda f: f[1])
+            chosen[revision, yaw] = (east[0], west[0])
+    old_east, old_west = chosen[SearchRevision.VIEW_AWARE, 0.0]
+    assert chosen[SearchRevision.VIEW_AWARE, math.pi] == (old_east, old_west)
+    east_facing = chosen[SearchRevision.NEXT, 0.0]
+    west_facing = chosen[SearchRevision.NEXT, math.pi]
+    assert east_facing[0] > east_facing[1] and west_facing[1] > west_facing[0]
+    # Behind costs the travel of a half turn: 0.45 m at 1.82 rad/s and 0.26 m/s.
+    half_turn = math.exp(-math.pi / 1.82 * 0.26 / 4.0)
+    assert east_facing[1] / east_facing[0] == pytest.approx(half_turn, rel=0.05)
