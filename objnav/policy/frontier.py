@@ -7,12 +7,14 @@ related to the target. A frontier is worth ``frontier_base`` plus what the relat
 near it promise (relatedness, discounted by their distance from it) plus what the room type they
 suggest promises (the model's room table: which classes a room of each type shows, and how often
 the target), scaled down for small frontiers; an object is worth its relatedness; either is
-discounted by the robot's geodesic travel distance to it (fast marching over the map). The best
-is the goal until one beats it by the switch margin; frontiers are driven to until they are seen
-past, objects until reached (then they and what stands beside them count as visited). The robot
-looks round once at the start, so that the first choice is made on the whole surroundings. The
-target, seen or remembered, is approached as by the decision node. Random moves only when the
-map offers nothing at all.
+discounted by the robot's geodesic travel distance to it (fast marching over the map) and
+(SearchRevision.NEXT) the travel forgone while turning to face it. The best is the goal until one
+beats it by the switch margin; frontiers are driven to until they are seen past, objects until
+reached (then they and what stands beside them count as visited), either given up when the robot
+gets no nearer for a while (SearchRevision.NEXT: in a straight line, along the path, or by a
+frontier receding before it). The robot looks round once at the start, so that the first choice
+is made on the whole surroundings. The target, seen or remembered, is approached as by the
+decision node. Random moves only when the map offers nothing at all.
 """
 
 from __future__ import annotations
