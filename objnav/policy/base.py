@@ -92,9 +92,10 @@ class SearchRevision(IntEnum):
     # and in line of sight is turned to until first in view; one in view for 1.5 s in all from
     # within 1.5 m that is still a frontier is given up as seen (frontier, exploration).
     VIEW_AWARE = 4
+    NEXT = 5
 
 
-LATEST_SEARCH = SearchRevision.VIEW_AWARE
+LATEST_SEARCH = SearchRevision.NEXT
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
@@ -110,7 +111,7 @@ LATEST_SEARCH = SearchRevision.VIEW_AWARE
 # 25.9 -> 16.9 s (semantic-frontier, seeds 0-3) and 27.1 -> 12.6 s (semantic); semantic's
 # keyboard seeds 0-2 84.7 -> 55.5 s, teddy bear 0-5 1055 -> 906 s in all; semantic-frontier on
 # tuning scenes (generated:3 from seed 4000) 11/12, SPL 0.543 -> 12/12, 0.600.
-DEFAULT_SEARCH = SearchRevision.VIEW_AWARE
+DEFAULT_SEARCH = SearchRevision.NEXT
 
 
 @dataclass

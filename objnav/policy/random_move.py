@@ -132,6 +132,22 @@ class RandomMoves:
         if self._next:
             self._looked = True
 
+    @property
+    def looked(self) -> bool:
+        """Whether the first move's turn has been made (or is not to be made)."""
+        return self._looked
+
+    def look_step(self, observation: Observation) -> Velocity | None:
+        """SearchRevision.NEXT: the step of the look-around in progress; None when there is none
+        or it has just ended (the next act starts a new move). The owner finishes a look before
+        it chooses, so that it chooses among everything the look shows."""
+        if self._kind is not MoveKind.LOOK:
+            return None
+        if self._done(observation):
+            self._kind = None
+            return None
+        return Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7, self._look_angle))
+
     def act(self, observation: Observation) -> tuple[Velocity, Move | None]:
         """The step of the current random move, and the new move when one starts here."""
         move = None

@@ -75,6 +75,7 @@ class SemanticSearch:
         self._look_turned = 0.0
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._next = config.search_revision >= SearchRevision.VIEW_AWARE
+        self._finish_looks = config.search_revision >= SearchRevision.NEXT
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._unreachable = 0
@@ -185,6 +186,10 @@ class SemanticSearch:
                                                           self._look_angle)))
             self._phase = _Phase.EXPLORE
             self._explorer.looked_around()
+        if self._finish_looks and self._phase is _Phase.EXPLORE:
+            looking = self._look_first(observation, candidates)
+            if looking is not None:
+                return looking
         best = candidates[0] if candidates and candidates[0][0] > 0 else None
         if (best is not None and best[1].class_name != self.config.target
                 and self._relatedness(best[1].class_name) < self.weights.min_relatedness):
@@ -202,6 +207,24 @@ class SemanticSearch:
         return Action(velocity, self._decide(observation, mode,
                                              "nothing related in view: " + move.reason,
                                              candidates, move.goal))
+
+    def _look_first(self, observation: Observation,
+                    candidates: list[tuple[float, Remembered, Candidate]]) -> Action | None:
+        """SearchRevision.NEXT: the random moves' look-arounds (the first turn of the episode,
+        the turns at their goals) are finished before a related object is chosen, the start's
+        even with one in view; None once there is none to make. Cut short by the first object
+        of any relatedness in view, the start's turn left the robot heading for a cup (0.16 to
+        a keyboard) with the keyboard itself, or a laptop, just behind it."""
+        velocity = self._explorer.look_step(observation)
+        if velocity is not None:
+            return Action(velocity)
+        if self._explorer.looked:
+            return None
+        velocity, move = self._explorer.act(observation)  # the first move: the start's turn
+        if move is None:
+            return Action(velocity)
+        return Action(velocity, self._decide(observation, DecisionMode.LOOK_AROUND,
+                                             "looking around first", candidates, move.goal))
 
     def _go(self, observation: Observation, best: tuple[float, Remembered, Candidate],
             candidates: list[tuple[float, Remembered, Candidate]]) -> Action:

@@ -11,7 +11,8 @@ from objnav.episode import EpisodeConfig
 from objnav.mapping.grid import UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
-from objnav.policy.base import Observation, SearchRevision
+from objnav.policy.base import Observation, Policy, SearchRevision
+from objnav.policy.navigation import wrap
 from objnav.semantic.paper import load_model
 from objnav.world.camera import CameraConfig
 from recorders.logwriter import LogWriter
@@ -35,9 +36,11 @@ def observe(t: float, x: float, y: float, yaw: float,
                        tuple(where for _, _, where in seen))
 
 
-def policy(target: str = "cup") -> object:
-    return make_policy(Strategy.SEMANTIC, PolicyConfig(target=target, model=load_model(
-        "paper-office")), np.random.default_rng(0))
+def policy(target: str = "cup", revision: SearchRevision = SearchRevision.VIEW_AWARE) -> Policy:
+    """The decision node; before SearchRevision.NEXT it chooses from its first step on."""
+    return make_policy(Strategy.SEMANTIC, PolicyConfig(
+        target=target, model=load_model("paper-office"), search_revision=revision),
+        np.random.default_rng(0))
 
 
 def test_heads_for_the_most_related_object() -> None:
@@ -169,3 +172,47 @@ def test_revision_next_reaches_the_kitchenette_cup_and_replays(tmp_path: Path) -
     with LogReader(log) as reader:
         report = verify(reader, replay_log(reader))
     assert report.identical, report.first
+
+
+def start_decisions(revision: SearchRevision, grid: MapGrid | None = None
+                    ) -> list[c.Decision]:
+    """The start of an episode: a potted plant (0.722 to the cup) ahead in the first frame; the
+    book (1.0) behind the robot comes into view while it turns, the plant out of it."""
+    p = policy(revision=revision)
+    decisions, yaw, t = [], 0.0, 0.0
+    while t < 8.0:
+        behind = abs(wrap(yaw - math.pi)) < math.pi / 6
+        seen = [("book", 2, (-1.5, 0.0))] if behind else []
+        if abs(wrap(yaw)) < math.pi / 6:
+            seen.append(("potted plant", 3, (1.5, 0.0)))
+        action = p.act(observed(t, 0.0, 0.0, yaw, seen, grid=grid))
+        if action.decision is not None:
+            decisions.append(action.decision)
+        if action.velocity.linear > 0:
+            break  # on its way to its choice
+        t, yaw = t + 0.1, wrap(yaw + action.velocity.angular * 0.1)
+    return decisions
+
+
+def test_revision_next_finishes_the_start_look_before_choosing() -> None:
+    # VIEW_AWARE heads for the plant in the first frame and never turns round to the book;
+    # NEXT makes the whole first turn, then heads for the most related of all it saw.
+    old = start_decisions(SearchRevision.VIEW_AWARE)
+    new = start_decisions(SearchRevision.NEXT)
+    assert old[0].mode is c.DecisionMode.APPROACH_RELATED
+    assert old[0].chosen_class == "potted plant"
+    assert not any(d.chosen_class == "book" for d in old)
+    assert new[0].mode is c.DecisionMode.LOOK_AROUND and new[0].reason == "looking around first"
+    chosen = [d for d in new if d.mode is c.DecisionMode.APPROACH_RELATED]
+    assert chosen and chosen[0].chosen_class == "book"
+    assert chosen[0].stamp_ns >= 4_000_000_000  # after the turn (FULL_TURN at 1.27 rad/s)
+    assert "potted plant" in [cand.class_name for cand in chosen[0].candidates]
+
+
+def test_revision_next_still_takes_the_target_during_the_look() -> None:
+    p = policy(revision=SearchRevision.NEXT)
+    first = p.act(observed(0, 0, 0, 0, [("book", 2, (1.5, 0.0))]))
+    assert first.decision is not None and first.decision.mode is c.DecisionMode.LOOK_AROUND
+    action = p.act(observed(0.1, 0, 0, 0.12, [("cup", 7, (2.0, 0.5))]))
+    assert action.decision is not None
+    assert action.decision.mode is c.DecisionMode.APPROACH_TARGET
