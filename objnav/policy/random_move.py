@@ -20,13 +20,20 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
-from objnav.policy.exploration import FrontierGrid, frontier_cells, known_window, travel_field
+from objnav.policy.exploration import (
+    EIGHT,
+    FrontierGrid,
+    frontier_cells,
+    known_window,
+    travel_field,
+)
 from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, half_fov, wrap
 from objnav.policy.random_search import RandomSearch
 
@@ -71,6 +78,12 @@ class RandomMoveWeights:
     # cells within look_unknown_m that the map's free space borders and a line of sight reaches
     # (look_sweep), the shorter way round; none where there are none.
     look_sweep: bool = True
+    # SearchRevision.NEXT: while any cell that may be drawn lies within unknown_m of the map's
+    # frontier, only those are drawn (a tenth of the chance each left the many cells of the
+    # rooms already searched most of it); frontier cells count only beside an unseen patch of
+    # at least min_unseen_m2 (not the gap behind a table leg or in a chair's shadow).
+    frontier_only: bool = True
+    min_unseen_m2: float = 1.0
 
 
 class MoveKind(Enum):
@@ -109,6 +122,8 @@ class RandomMoves:
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._next = config.search_revision >= SearchRevision.VIEW_AWARE
+        self._frontier_only = (config.search_revision >= SearchRevision.NEXT
+                               and self.weights.frontier_only)
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._failures = 0  # goals given up in a row
 
@@ -318,9 +333,15 @@ class RandomMoves:
         unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
         if self._kept:  # the map's frontier: what lies behind walls is unknown too
             unknown = frontier_cells(free, grid.occupied_cells[r0:r1, c0:c1])
+        if self._frontier_only:
+            unknown = _beside_unseen(unknown, free | grid.occupied_cells[r0:r1, c0:c1],
+                                     round(w.min_unseen_m2 / res ** 2))
         if unknown.any():
-            weight *= np.where(ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m,
-                               w.unknown_gain, 1.0)
+            near = ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m
+            if self._frontier_only and bool((near & (weight > 0)).any()):
+                weight = np.where(near, weight, 0.0)
+            else:
+                weight *= np.where(near, w.unknown_gain, 1.0)
         total = float(weight.sum())
         if total <= 0:
             return None
@@ -328,6 +349,20 @@ class RandomMoves:
         row, col = divmod(flat, c1 - c0)
         goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
         return goal, float(travel.distance[row, col]), float(apart[row, col])
+
+
+def _beside_unseen(frontier: npt.NDArray[np.bool_], known: npt.NDArray[np.bool_],
+                   min_cells: int) -> npt.NDArray[np.bool_]:
+    """The ``frontier`` cells beside (four-neighbourhood) an unknown patch of ``min_cells`` or
+    more cells (eight-neighbourhood; the window's edge counts as unknown beyond it)."""
+    unknown = np.pad(~known, 1, constant_values=True)
+    labels, count = ndimage.label(unknown, structure=EIGHT)
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    keep = sizes >= min_cells
+    keep[0] = False
+    big = keep[labels]
+    beside = big[:-2, 1:-1] | big[2:, 1:-1] | big[1:-1, :-2] | big[1:-1, 2:]
+    return np.asarray(frontier & beside)
 
 
 # look_sweep: a line of sight is blocked where it crosses this much of the grown obstacles (a

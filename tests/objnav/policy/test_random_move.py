@@ -209,3 +209,50 @@ def test_revision_next_turns_at_a_goal_no_farther_than_the_unseen_needs() -> Non
     assert all(r == "nothing related in view: there: looking around" for r in old[1:])
     assert len(old) >= 3
     assert all("degrees" in r for r in new[1:])  # partial turns only
+
+
+# --- SearchRevision.NEXT ----------------------------------------------------------------------
+
+def drawn_goals(revision: SearchRevision, grid: MapGrid, seeds: int = 20
+                ) -> list[tuple[float, float]]:
+    """The first goal of RandomMoves at revision ``revision`` from (0, 0), one per seed."""
+    config = PolicyConfig(target="cup", search_revision=revision)
+    drawn = []
+    for seed in range(seeds):
+        navigator = Navigator(config)
+        moves = RandomMoves(config, np.random.default_rng(seed), navigator)
+        yaw, t, move = 0.0, 0.0, None
+        while move is None or move.kind is MoveKind.LOOK:
+            o = observe(t, 0.0, 0.0, yaw, grid=grid)
+            navigator.observe(o)
+            moves.note_position(o)
+            _, move = moves.act(o)
+            t, yaw = t + 0.1, yaw + 0.13
+        assert move.kind is MoveKind.GOAL and move.goal is not None
+        drawn.append(move.goal)
+    return drawn
+
+
+def test_revision_next_draws_only_beside_the_unseen_while_there_is_such_a_place() -> None:
+    # A 10 m x 4 m room seen up to x = 7 m (its frame; x = 6 m here): revision 4 sent a good
+    # part of its draws into the seen middle, NEXT only to cells within 1 m of the frontier.
+    grid = map_grid(room(10.0, 4.0, unknown_beyond=7.0), -1.0, -2.0)
+    old = drawn_goals(SearchRevision.VIEW_AWARE, grid)
+    new = drawn_goals(SearchRevision.NEXT, grid)
+    assert sum(gx < 5.0 - 0.05 for gx, _ in old) >= 3
+    assert all(gx >= 5.0 - 0.05 for gx, _ in new)
+    assert len(set(new)) > 10  # still drawn at random among them
+
+
+def test_revision_next_takes_no_speck_of_unseen_for_a_frontier() -> None:
+    # All seen but a table leg's shadow (3 x 3 cells) at (4, 1): no frontier worth the name, so
+    # NEXT draws from the whole room (revision 4 sent most of its goals to the speck).
+    cells = room(6.0, 4.0)
+    cells[round(3.0 / 0.05):round(3.15 / 0.05), round(5.0 / 0.05):round(5.15 / 0.05)] = UNKNOWN
+    grid = map_grid(cells, -1.0, -2.0)
+
+    def at_speck(goals: list[tuple[float, float]]) -> int:
+        return sum(math.hypot(gx - 4.05, gy - 1.05) <= 1.1 for gx, gy in goals)
+
+    assert at_speck(drawn_goals(SearchRevision.VIEW_AWARE, grid)) >= 16
+    assert at_speck(drawn_goals(SearchRevision.NEXT, grid)) <= 10
