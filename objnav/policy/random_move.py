@@ -11,6 +11,10 @@ the same floor twice. There is no prior in it: which object might be where plays
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
 the whole surroundings. Since SearchRevision.VIEW_AWARE the turn at a goal reached shows what the
 map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
+Since SearchRevision.NEXT the draw takes only cells beside the map's frontier while there are
+any (each was ten times as likely as a cell elsewhere, and the many cells of the rooms searched
+already took a good part of the draws), and frontier cells beside an unseen patch under 1 m^2
+(the shadow of a table leg) do not count as frontier.
 """
 
 from __future__ import annotations

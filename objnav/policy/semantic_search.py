@@ -11,6 +11,10 @@ Since SearchRevision.VIEW_AWARE the turns take no longer than what they can show
 (at an object or a random move's goal) goes the shorter way round and only as far as brings the
 unseen space within reach into view, and there is none where everything there is seen
 (random_move.look_sweep); the random moves' first turn is left out after a turn at an object.
+Since SearchRevision.NEXT a look-around is finished before the decision node chooses (the
+target still ends it): the episode's first turn is made even with a related object in view, and
+the random moves' turns at their goals are not cut short by the first related object in view,
+so that the choice is made among everything the turn shows.
 """
 
 from __future__ import annotations
