@@ -130,6 +130,10 @@ class RandomMoves:
                                and self.weights.frontier_only)
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._failures = 0  # goals given up in a row
+        # SearchRevision.NEXT: whether the current goal was drawn beside the frontier, and
+        # whether the move ended because the frontier there was seen on the way.
+        self._beside_frontier = False
+        self._seen_on_way = False
 
     @property
     def goal(self) -> tuple[float, float] | None:
@@ -208,16 +212,46 @@ class RandomMoves:
         if self._progress is None or distance < self._progress[1] - 0.2:
             self._progress = (observation.stamp_ns, distance)
         stuck = observation.stamp_ns - self._progress[0] > STUCK_NS
+        if (distance >= self.weights.arrive_m and self._beside_frontier
+                and not self._unseen_beside_goal(observation)):
+            self._seen_on_way = True
+            return True
         return (distance < self.weights.arrive_m or stuck
                 or self._unreachable >= UNREACHABLE_PLANS)
 
+    def _unseen_beside_goal(self, observation: Observation) -> bool:
+        """SearchRevision.NEXT: whether the map still has frontier (beside unseen patches of
+        min_unseen_m2) within unknown_m of the goal: the frontier a goal was drawn beside is
+        often seen from afar on the way, and the rest of the drive would show nothing."""
+        assert self._goal is not None
+        w = self.weights
+        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
+                              else self._navigator.depth_map)
+        gx, gy = self._goal
+        res, origin = grid.resolution, grid.origin
+        reach = w.unknown_m + math.sqrt(w.min_unseen_m2)  # room for the patch beyond it
+        r0 = max(0, math.floor((gy - reach - origin) / res))
+        r1 = min(grid.cells, math.floor((gy + reach - origin) / res) + 1)
+        c0 = max(0, math.floor((gx - reach - origin) / res))
+        c1 = min(grid.cells, math.floor((gx + reach - origin) / res) + 1)
+        if r0 >= r1 or c0 >= c1:
+            return True
+        free, occupied = grid.free_cells[r0:r1, c0:c1], grid.occupied_cells[r0:r1, c0:c1]
+        edge = _beside_unseen(frontier_cells(free, occupied), free | occupied,
+                              round(w.min_unseen_m2 / res ** 2))
+        ys = origin + (np.arange(r0, r1) + 0.5) * res
+        xs = origin + (np.arange(c0, c1) + 0.5) * res
+        within = np.hypot(xs[None, :] - gx, ys[:, None] - gy) <= w.unknown_m
+        return bool((edge & within).any())
+
     def _new_move(self, observation: Observation) -> Move:
         self._progress, self._unreachable = None, 0
-        arrived = False
+        arrived, seen = False, self._seen_on_way
+        self._seen_on_way = False
         if self._kind is MoveKind.GOAL and self._goal is not None:
             arrived = distance_to(observation, *self._goal) < self.weights.arrive_m
-            self._failures = 0 if arrived else self._failures + 1
-            if not arrived:
+            self._failures = 0 if arrived or seen else self._failures + 1
+            if not (arrived or seen):
                 self._given_up.append((observation.stamp_ns, *self._goal))
         look = FULL_TURN if not self._looked else 0.0
         if self._looked and arrived and self.weights.look_on_arrival:
@@ -237,7 +271,11 @@ class RandomMoves:
             self._kind, self._goal, self._failures = MoveKind.HEADING, None, 0
             self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
             return Move(MoveKind.HEADING, f"{why}: random heading")
-        return self._go_to(*drawn)
+        move = self._go_to(*drawn)
+        if seen:
+            return Move(move.kind, "the goal's surroundings seen on the way: " + move.reason,
+                        move.goal)
+        return move
 
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
@@ -289,16 +327,19 @@ class RandomMoves:
         return sum(abs(gx - x) <= w.given_up_m and abs(gy - y) <= w.given_up_m
                    for _, gx, gy in self._given_up) >= w.given_up_for_good
 
-    def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
+    def _go_to(self, goal: tuple[float, float], travel: float, apart: float,
+               beside_frontier: bool = False) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
+        self._beside_frontier = beside_frontier
         return Move(MoveKind.GOAL, f"random move to {goal[0]:.1f}, {goal[1]:.1f} ({travel:.1f} m "
                                    f"away, {apart:.1f} m from where the robot has been)", goal)
 
     def _goal_from_map(self, observation: Observation
-                       ) -> tuple[tuple[float, float], float, float] | None:
+                       ) -> tuple[tuple[float, float], float, float, bool] | None:
         """A free, reachable cell drawn with weight (distance from the trail - trail_m) **
-        trail_power (times unknown_gain near unseen space), and its travel distance and distance
-        from the trail; None when there is none."""
+        trail_power (times unknown_gain near unseen space), its travel distance and distance
+        from the trail, and whether it was drawn from beside the frontier alone
+        (SearchRevision.NEXT); None when there is none."""
         w = self.weights
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
                               else self._navigator.depth_map)
@@ -340,10 +381,11 @@ class RandomMoves:
         if self._frontier_only:
             unknown = _beside_unseen(unknown, free | grid.occupied_cells[r0:r1, c0:c1],
                                      round(w.min_unseen_m2 / res ** 2))
+        beside = False
         if unknown.any():
             near = ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m
             if self._frontier_only and bool((near & (weight > 0)).any()):
-                weight = np.where(near, weight, 0.0)
+                weight, beside = np.where(near, weight, 0.0), True
             else:
                 weight *= np.where(near, w.unknown_gain, 1.0)
         total = float(weight.sum())
@@ -352,7 +394,7 @@ class RandomMoves:
         flat = int(self._rng.choice(weight.size, p=(weight / total).ravel()))
         row, col = divmod(flat, c1 - c0)
         goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
-        return goal, float(travel.distance[row, col]), float(apart[row, col])
+        return goal, float(travel.distance[row, col]), float(apart[row, col]), beside
 
 
 def _beside_unseen(frontier: npt.NDArray[np.bool_], known: npt.NDArray[np.bool_],

@@ -256,3 +256,35 @@ def test_revision_next_takes_no_speck_of_unseen_for_a_frontier() -> None:
 
     assert at_speck(drawn_goals(SearchRevision.VIEW_AWARE, grid)) >= 16
     assert at_speck(drawn_goals(SearchRevision.NEXT, grid)) <= 10
+
+
+def test_revision_next_draws_again_once_the_goals_frontier_is_seen_on_the_way() -> None:
+    # A goal drawn beside the unseen east end; the next map shows that end (seen from afar):
+    # NEXT draws a new goal at once; VIEW_AWARE drove on to it (here, the robot held still,
+    # until given up after STUCK_NS).
+    part_seen = map_grid(room(10.0, 4.0, unknown_beyond=7.0), -1.0, -2.0)
+    all_seen = map_grid(room(10.0, 4.0), -1.0, -2.0)
+    ended: dict[SearchRevision, tuple[float, str]] = {}
+    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.NEXT):
+        config = PolicyConfig(target="cup", search_revision=revision)
+        navigator = Navigator(config)
+        moves = RandomMoves(config, np.random.default_rng(1), navigator)
+        yaw, t, move = 0.0, 0.0, None
+        while move is None or move.kind is MoveKind.LOOK:
+            o = observe(t, 0.0, 0.0, yaw, grid=part_seen)
+            navigator.observe(o)
+            moves.note_position(o)
+            _, move = moves.act(o)
+            t, yaw = t + 0.1, yaw + 0.13
+        assert move.goal is not None and move.goal[0] >= 5.0 - 0.05
+        chosen_at, move = t, None
+        while move is None and t < chosen_at + 10:
+            o = observe(t, 0.0, 0.0, yaw, grid=all_seen)
+            navigator.observe(o)
+            _, move = moves.act(o)
+            t += 0.1
+        assert move is not None
+        ended[revision] = (t - chosen_at, move.reason)
+    assert ended[SearchRevision.VIEW_AWARE][0] > 5.9
+    assert ended[SearchRevision.NEXT][0] < 0.25
+    assert ended[SearchRevision.NEXT][1].startswith("the goal's surroundings seen on the way: ")
