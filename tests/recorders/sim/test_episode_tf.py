@@ -17,6 +17,7 @@ from objnav.messages import convert as c
 from objnav.messages.frames import Frame
 from objnav.messages.typestore import typestore
 from objnav.policy import Strategy
+from objnav.policy.base import SearchRevision
 from objnav.slam.geometry import matrix_from_pose
 from objnav.tf import Transform, tf_message_from_msg
 from objnav.world.camera import CameraConfig
@@ -28,8 +29,11 @@ from replay.rounding import rounding_difference
 from replay.verify import ADDED_OUTPUTS
 from tests.recorders.bags.test_foxglove_layout import load_layout
 
+# Search revision 4: from revision NEXT on, the semantic node's start turn (4.7 s) comes before
+# its first plan, and the first 4 s differ from the log recorded before the tree.
 CONFIG = EpisodeConfig(seed=4, max_time_s=3.0, strategy=Strategy.SEMANTIC,
-                       camera=CameraConfig(width=64, height=48))
+                       camera=CameraConfig(width=64, height=48),
+                       search_revision=SearchRevision.VIEW_AWARE)
 
 
 @pytest.fixture(scope="module")
