@@ -11,10 +11,8 @@ the same floor twice. There is no prior in it: which object might be where plays
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
 the whole surroundings. Since SearchRevision.VIEW_AWARE the turn at a goal reached shows what the
 map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
-Since SearchRevision.NEXT the draw takes only cells beside the map's frontier while there are
-any (each was ten times as likely as a cell elsewhere, and the many cells of the rooms searched
-already took a good part of the draws), and frontier cells beside an unseen patch under 1 m^2
-(the shadow of a table leg) do not count as frontier.
+Since SearchRevision.NEXT the decision node finishes a look-around before it chooses a related
+object (look_step).
 """
 
 from __future__ import annotations
@@ -24,20 +22,13 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-import numpy.typing as npt
 from scipy import ndimage
 
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
-from objnav.policy.exploration import (
-    EIGHT,
-    FrontierGrid,
-    frontier_cells,
-    known_window,
-    travel_field,
-)
+from objnav.policy.exploration import FrontierGrid, frontier_cells, known_window, travel_field
 from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, half_fov, wrap
 from objnav.policy.random_search import RandomSearch
 
@@ -82,12 +73,6 @@ class RandomMoveWeights:
     # cells within look_unknown_m that the map's free space borders and a line of sight reaches
     # (look_sweep), the shorter way round; none where there are none.
     look_sweep: bool = True
-    # SearchRevision.NEXT: while any cell that may be drawn lies within unknown_m of the map's
-    # frontier, only those are drawn (a tenth of the chance each left the many cells of the
-    # rooms already searched most of it); frontier cells count only beside an unseen patch of
-    # at least min_unseen_m2 (not the gap behind a table leg or in a chair's shadow).
-    frontier_only: bool = True
-    min_unseen_m2: float = 1.0
 
 
 class MoveKind(Enum):
@@ -126,14 +111,8 @@ class RandomMoves:
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
         self._next = config.search_revision >= SearchRevision.VIEW_AWARE
-        self._frontier_only = (config.search_revision >= SearchRevision.NEXT
-                               and self.weights.frontier_only)
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._failures = 0  # goals given up in a row
-        # SearchRevision.NEXT: whether the current goal was drawn beside the frontier, and
-        # whether the move ended because the frontier there was seen on the way.
-        self._beside_frontier = False
-        self._seen_on_way = False
 
     @property
     def goal(self) -> tuple[float, float] | None:
@@ -212,46 +191,16 @@ class RandomMoves:
         if self._progress is None or distance < self._progress[1] - 0.2:
             self._progress = (observation.stamp_ns, distance)
         stuck = observation.stamp_ns - self._progress[0] > STUCK_NS
-        if (distance >= self.weights.arrive_m and self._beside_frontier
-                and not self._unseen_beside_goal(observation)):
-            self._seen_on_way = True
-            return True
         return (distance < self.weights.arrive_m or stuck
                 or self._unreachable >= UNREACHABLE_PLANS)
 
-    def _unseen_beside_goal(self, observation: Observation) -> bool:
-        """SearchRevision.NEXT: whether the map still has frontier (beside unseen patches of
-        min_unseen_m2) within unknown_m of the goal: the frontier a goal was drawn beside is
-        often seen from afar on the way, and the rest of the drive would show nothing."""
-        assert self._goal is not None
-        w = self.weights
-        grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
-                              else self._navigator.depth_map)
-        gx, gy = self._goal
-        res, origin = grid.resolution, grid.origin
-        reach = w.unknown_m + math.sqrt(w.min_unseen_m2)  # room for the patch beyond it
-        r0 = max(0, math.floor((gy - reach - origin) / res))
-        r1 = min(grid.cells, math.floor((gy + reach - origin) / res) + 1)
-        c0 = max(0, math.floor((gx - reach - origin) / res))
-        c1 = min(grid.cells, math.floor((gx + reach - origin) / res) + 1)
-        if r0 >= r1 or c0 >= c1:
-            return True
-        free, occupied = grid.free_cells[r0:r1, c0:c1], grid.occupied_cells[r0:r1, c0:c1]
-        edge = _beside_unseen(frontier_cells(free, occupied), free | occupied,
-                              round(w.min_unseen_m2 / res ** 2))
-        ys = origin + (np.arange(r0, r1) + 0.5) * res
-        xs = origin + (np.arange(c0, c1) + 0.5) * res
-        within = np.hypot(xs[None, :] - gx, ys[:, None] - gy) <= w.unknown_m
-        return bool((edge & within).any())
-
     def _new_move(self, observation: Observation) -> Move:
         self._progress, self._unreachable = None, 0
-        arrived, seen = False, self._seen_on_way
-        self._seen_on_way = False
+        arrived = False
         if self._kind is MoveKind.GOAL and self._goal is not None:
             arrived = distance_to(observation, *self._goal) < self.weights.arrive_m
-            self._failures = 0 if arrived or seen else self._failures + 1
-            if not (arrived or seen):
+            self._failures = 0 if arrived else self._failures + 1
+            if not arrived:
                 self._given_up.append((observation.stamp_ns, *self._goal))
         look = FULL_TURN if not self._looked else 0.0
         if self._looked and arrived and self.weights.look_on_arrival:
@@ -271,11 +220,7 @@ class RandomMoves:
             self._kind, self._goal, self._failures = MoveKind.HEADING, None, 0
             self._headings = RandomSearch(self.config, self._rng)  # starts with a new move
             return Move(MoveKind.HEADING, f"{why}: random heading")
-        move = self._go_to(*drawn)
-        if seen:
-            return Move(move.kind, "the goal's surroundings seen on the way: " + move.reason,
-                        move.goal)
-        return move
+        return self._go_to(*drawn)
 
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
@@ -327,19 +272,16 @@ class RandomMoves:
         return sum(abs(gx - x) <= w.given_up_m and abs(gy - y) <= w.given_up_m
                    for _, gx, gy in self._given_up) >= w.given_up_for_good
 
-    def _go_to(self, goal: tuple[float, float], travel: float, apart: float,
-               beside_frontier: bool = False) -> Move:
+    def _go_to(self, goal: tuple[float, float], travel: float, apart: float) -> Move:
         self._kind, self._goal, self._progress, self._unreachable = MoveKind.GOAL, goal, None, 0
-        self._beside_frontier = beside_frontier
         return Move(MoveKind.GOAL, f"random move to {goal[0]:.1f}, {goal[1]:.1f} ({travel:.1f} m "
                                    f"away, {apart:.1f} m from where the robot has been)", goal)
 
     def _goal_from_map(self, observation: Observation
-                       ) -> tuple[tuple[float, float], float, float, bool] | None:
+                       ) -> tuple[tuple[float, float], float, float] | None:
         """A free, reachable cell drawn with weight (distance from the trail - trail_m) **
-        trail_power (times unknown_gain near unseen space), its travel distance and distance
-        from the trail, and whether it was drawn from beside the frontier alone
-        (SearchRevision.NEXT); None when there is none."""
+        trail_power (times unknown_gain near unseen space), and its travel distance and distance
+        from the trail; None when there is none."""
         w = self.weights
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
                               else self._navigator.depth_map)
@@ -378,37 +320,16 @@ class RandomMoves:
         unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
         if self._kept:  # the map's frontier: what lies behind walls is unknown too
             unknown = frontier_cells(free, grid.occupied_cells[r0:r1, c0:c1])
-        if self._frontier_only:
-            unknown = _beside_unseen(unknown, free | grid.occupied_cells[r0:r1, c0:c1],
-                                     round(w.min_unseen_m2 / res ** 2))
-        beside = False
         if unknown.any():
-            near = ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m
-            if self._frontier_only and bool((near & (weight > 0)).any()):
-                weight, beside = np.where(near, weight, 0.0), True
-            else:
-                weight *= np.where(near, w.unknown_gain, 1.0)
+            weight *= np.where(ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m,
+                               w.unknown_gain, 1.0)
         total = float(weight.sum())
         if total <= 0:
             return None
         flat = int(self._rng.choice(weight.size, p=(weight / total).ravel()))
         row, col = divmod(flat, c1 - c0)
         goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
-        return goal, float(travel.distance[row, col]), float(apart[row, col]), beside
-
-
-def _beside_unseen(frontier: npt.NDArray[np.bool_], known: npt.NDArray[np.bool_],
-                   min_cells: int) -> npt.NDArray[np.bool_]:
-    """The ``frontier`` cells beside (four-neighbourhood) an unknown patch of ``min_cells`` or
-    more cells (eight-neighbourhood; the window's edge counts as unknown beyond it)."""
-    unknown = np.pad(~known, 1, constant_values=True)
-    labels, count = ndimage.label(unknown, structure=EIGHT)
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)
-    keep = sizes >= min_cells
-    keep[0] = False
-    big = keep[labels]
-    beside = big[:-2, 1:-1] | big[2:, 1:-1] | big[1:-1, :-2] | big[1:-1, 2:]
-    return np.asarray(frontier & beside)
+        return goal, float(travel.distance[row, col]), float(apart[row, col])
 
 
 # look_sweep: a line of sight is blocked where it crosses this much of the grown obstacles (a
