@@ -11,6 +11,8 @@ the same floor twice. There is no prior in it: which object might be where plays
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
 the whole surroundings. Since SearchRevision.VIEW_AWARE the turn at a goal reached shows what the
 map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
+Since SearchRevision.NEXT the decision node finishes a look-around before it chooses a related
+object (look_step).
 """
 
 from __future__ import annotations
@@ -131,6 +133,22 @@ class RandomMoves:
         the first move's turn would show the same again."""
         if self._next:
             self._looked = True
+
+    @property
+    def looked(self) -> bool:
+        """Whether the first move's turn has been made (or is not to be made)."""
+        return self._looked
+
+    def look_step(self, observation: Observation) -> Velocity | None:
+        """SearchRevision.NEXT: the step of the look-around in progress; None when there is none
+        or it has just ended (the next act starts a new move). The owner finishes a look before
+        it chooses, so that it chooses among everything the look shows."""
+        if self._kind is not MoveKind.LOOK:
+            return None
+        if self._done(observation):
+            self._kind = None
+            return None
+        return Velocity(0.0, math.copysign(self.config.max_angular_rps * 0.7, self._look_angle))
 
     def act(self, observation: Observation) -> tuple[Velocity, Move | None]:
         """The step of the current random move, and the new move when one starts here."""
