@@ -92,9 +92,10 @@ class SearchRevision(IntEnum):
     # and in line of sight is turned to until first in view; one in view for 1.5 s in all from
     # within 1.5 m that is still a frontier is given up as seen (frontier, exploration).
     VIEW_AWARE = 4
+    NEXT = 5
 
 
-LATEST_SEARCH = SearchRevision.VIEW_AWARE
+LATEST_SEARCH = SearchRevision.NEXT
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
@@ -110,7 +111,7 @@ LATEST_SEARCH = SearchRevision.VIEW_AWARE
 # 25.9 -> 16.9 s (semantic-frontier, seeds 0-3) and 27.1 -> 12.6 s (semantic); semantic's
 # keyboard seeds 0-2 84.7 -> 55.5 s, teddy bear 0-5 1055 -> 906 s in all; semantic-frontier on
 # tuning scenes (generated:3 from seed 4000) 11/12, SPL 0.543 -> 12/12, 0.600.
-DEFAULT_SEARCH = SearchRevision.VIEW_AWARE
+DEFAULT_SEARCH = SearchRevision.NEXT
 
 
 @dataclass
@@ -195,19 +196,33 @@ def steer(bearing: float, distance: float, observation: Observation,
     """Toward a goal at ``bearing`` (rad, left positive) and ``distance``: straight at it when the
     way is free, else through the free heading nearest to it (how doorways are passed); in place
     when the goal is outside the view or nothing ahead is free."""
+    return steer_searching(bearing, distance, observation, config, None)[0]
+
+
+def steer_searching(bearing: float, distance: float, observation: Observation,
+                    config: PolicyConfig, searching: float | None) -> tuple[Velocity, float | None]:
+    """``steer`` for a caller that holds a search turn. With no heading free the robot turns in
+    place to find one: by the goal's bearing, or with ``searching`` (the sign of the search turn
+    at the step before; None: there was none) on the way it started; the goal out of view
+    during a search, through the free heading nearest to it, else on round. Turning by the
+    bearing at every step flipped the turn when the bearing lay in a wall 0.2 m ahead: the
+    robot dithered on the spot. The velocity, and the sign of the search turn (None: the goal in
+    view and a heading free, or out of view with no search under way)."""
     limit = config.max_angular_rps
     profile = observation.clearance_profile
     if not profile:  # no depth yet
         room = observation.front_clearance_m
         linear = config.max_linear_mps if abs(bearing) < 0.35 and room > config.stop_distance_m else 0.0
-        return Velocity(linear, max(-limit, min(limit, 2.0 * bearing)))
+        return Velocity(linear, max(-limit, min(limit, 2.0 * bearing))), None
     widest = max(abs(h) for h, _ in profile)
-    if abs(bearing) > widest + 0.1:  # look toward it first
-        return Velocity(0.0, math.copysign(limit * 0.8, bearing))
+    out_of_view = abs(bearing) > widest + 0.1
+    if out_of_view and searching is None:  # look toward it first
+        return Velocity(0.0, math.copysign(limit * 0.8, bearing)), None
     needed = max(config.stop_distance_m + 0.05, min(distance - 0.3, 1.0))
     free = [h for h, d in profile if d >= needed]
     if not free:
-        return Velocity(0.0, math.copysign(limit * 0.6, bearing if bearing else 1.0))
+        sign = searching if searching is not None else math.copysign(1.0, bearing if bearing else 1.0)
+        return Velocity(0.0, math.copysign(limit * 0.6, sign)), sign
     heading = min(free, key=lambda h: (abs(h - bearing), h))
     nearest = min(profile, key=lambda p: abs(p[0] - bearing))
     if nearest[0] in free and abs(nearest[0] - bearing) < 0.06:
@@ -215,7 +230,7 @@ def steer(bearing: float, distance: float, observation: Observation,
     angular = max(-limit, min(limit, 2.0 * heading))
     ahead_free = min(profile, key=lambda p: abs(p[0]))[1] > config.stop_distance_m
     linear = config.max_linear_mps if abs(heading) < 0.35 and ahead_free else 0.0
-    return Velocity(linear, angular)
+    return Velocity(linear, angular), searching if out_of_view else None
 
 
 def approach(detection: Detection, observation: Observation, config: PolicyConfig) -> Velocity:

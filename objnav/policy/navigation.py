@@ -10,10 +10,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Detection, Velocity
 from objnav.planning import FastMarchingPlanner, PlanningGrid, PlanStatus
+from objnav.planning.grid import Points
 from objnav.policy.approach import Preference, Spot, approach_spots, line_of_sight
 from objnav.policy.base import (
     Observation,
@@ -23,6 +25,7 @@ from objnav.policy.base import (
     bearing_of,
     best_of_class,
     steer,
+    steer_searching,
 )
 from objnav.policy.exploration import DepthMap, FrontierGrid, travel_field
 from objnav.policy.memory import ObjectMemory
@@ -76,6 +79,22 @@ CREEP_AIM_RAD = 0.15
 SPOT_ROOM_M = 0.8
 # Not moved for this long, whatever the commands (turning to and fro in a doorway): back off.
 WEDGED_NS = 10_000_000_000
+# SearchRevision.NEXT: a search turn (steer with no heading free) is held from one step to the
+# next when they are at most this far apart (a control step is 0.1 s).
+SEARCH_HOLD_NS = 250_000_000
+# Turning in place to and fro (the turn's sign changing TO_AND_FRO_FLIPS times within
+# TO_AND_FRO_NS) without moving 5 cm: back off, long before WEDGED_NS.
+TO_AND_FRO_NS = 2_000_000_000
+TO_AND_FRO_FLIPS = 4
+# Blocked driving forward with what is ahead free: the robot touches something beside it (a door
+# jamb, a chair's corner below the camera's view), on the side of the nearest obstacle cell of the
+# grid within CONTACT_M of its centre and within CONTACT_RAD of its heading. That place counts as
+# an obstacle BUMP_MARGIN_M wider than the grid's for BUMP_NS: the plan after the back-off led
+# along the same edge into the same corner, 3-4 times in a row.
+CONTACT_M = 0.3
+CONTACT_RAD = math.pi / 2 + 0.15
+BUMP_MARGIN_M = 0.08
+BUMP_NS = 30_000_000_000
 # Paths keep at least this much further from obstacles than the robot's radius; beyond it the
 # planner's speed field keeps them in the middle of what is free (a door 0.9 m wide leaves a
 # robot of 0.18 m radius 0.27 m on either side, which a map grown from drifting odometry
@@ -121,14 +140,26 @@ class Navigator:
         self._planned_for: tuple[float, float] | None = None
         self._moving_since: tuple[int, float, float] | None = None
         self._backing_until: int | None = None
+        self._backing_turn = 0.0  # NEXT: the turn the back-off started with, kept to its end
         self._back_offs = 0
         self._still_since: tuple[int, float, float] | None = None
+        self._next = config.search_revision >= SearchRevision.NEXT
+        self._base_grid: PlanningGrid = self.depth_map  # the grid without the bumps
+        self._search_turn: tuple[float, int] | None = None  # NEXT: its sign, when last made
+        self._turns: _Turns | None = _Turns() if self._next else None
+        self.bumps: list[Bump] = []  # NEXT: where the robot was blocked, for a while
 
     def observe(self, observation: Observation) -> None:
         self.path = None
         if observation.grid is not None:
+            self._base_grid = observation.grid
             self.planner.grid = observation.grid
-        else:
+        if self.bumps:
+            stamp = observation.stamp_ns
+            self.bumps = [b for b in self.bumps if b.until_ns > stamp]
+            self.planner.grid = (BumpedGrid(self._base_grid, tuple(self.bumps)) if self.bumps
+                                 else self._base_grid)
+        if observation.grid is None:
             (x, y, _), yaw = observation.odom.pose.position, observation.odom.pose.yaw
             if observation.obstacles is not None:
                 self.depth_map.update(observation.obstacles, x, y, yaw, half_fov(observation))
@@ -137,8 +168,32 @@ class Navigator:
 
     @property
     def grid(self) -> PlanningGrid:
-        """The grid planned on: the brain's map when it gives one, else the depth map."""
-        return self.planner.grid
+        """The grid planned on: the brain's map when it gives one, else the depth map (without
+        the places the robot was blocked at, which only the planner sees)."""
+        return self._base_grid
+
+    def steer(self, bearing: float, distance: float, observation: Observation) -> Velocity:
+        """objnav.policy.base.steer; from SearchRevision.NEXT a search turn (no heading free)
+        goes on the way it started while the steps follow one another."""
+        if not self._next:
+            return steer(bearing, distance, observation, self.config)
+        held = self._search_turn
+        searching = (held[0] if held is not None
+                     and observation.stamp_ns - held[1] <= SEARCH_HOLD_NS else None)
+        velocity, sign = steer_searching(bearing, distance, observation, self.config, searching)
+        self._search_turn = None if sign is None else (sign, observation.stamp_ns)
+        return velocity
+
+    def approach(self, detection: Detection, observation: Observation) -> Velocity:
+        """objnav.policy.base.approach, steering as ``steer`` does."""
+        config = self.config
+        if not self._next or observation.intrinsics is None:
+            return approach(detection, observation, config)
+        bearing = bearing_of(detection, observation.intrinsics)
+        distance = detection.position[2] if detection.position else math.inf
+        if distance <= config.stop_distance_m:
+            return approach(detection, observation, config)
+        return self.steer(bearing, distance, observation)
 
     def drive_to(self, observation: Observation, x: float, y: float, radius_m: float,
                  room_m: float | None = None, keep_clear: bool = False) -> Velocity:
@@ -159,46 +214,62 @@ class Navigator:
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
             if keep_clear and reachable and plan.waypoint is not None:
-                self._waypoint = clear_waypoint(self.grid, (ox, oy), plan.path, plan.waypoint,
-                                                self.planner.lookahead_m)
+                self._waypoint = clear_waypoint(self.planner.grid, (ox, oy), plan.path,
+                                                plan.waypoint, self.planner.lookahead_m)
             self.path = plan.path if reachable else None
             self._planned_at, self._planned_for = observation.stamp_ns, (x, y)
         wx, wy = self._waypoint if self._waypoint is not None else (x, y)
         distance = distance_to(observation, x, y)
-        return steer(bearing_to(observation, wx, wy),
-                     distance if room_m is None else min(distance, room_m), observation,
-                     self.config)
+        return self.steer(bearing_to(observation, wx, wy),
+                          distance if room_m is None else min(distance, room_m), observation)
 
     def unstick(self, observation: Observation, velocity: Velocity,
                 turn: float | None = None) -> Velocity:
         """Back off when forward commands have not moved the robot for a while (a door jamb
         or table corner beside the robot, out of the camera's view) or any commands for longer
         (turning to and fro in a doorway), turning at ``turn`` rad/s or, by default, to either
-        side in turn (which side the obstacle is on is not known)."""
+        side in turn (which side the obstacle is on is not known). From SearchRevision.NEXT also
+        when turns in place change sides TO_AND_FRO_FLIPS times in TO_AND_FRO_NS without the
+        robot moving; blocked driving forward, the place it touches (``contact``) weighs on the
+        plans for BUMP_NS, and by default the back-off turns away from it."""
         x, y = observation.odom.pose.position[:2]
+        stamp = observation.stamp_ns
+        turn_given = turn
         if turn is None:
             turn = BACK_OFF_TURN if self._back_offs % 2 else -BACK_OFF_TURN
         if self._backing_until is not None:
-            if observation.stamp_ns < self._backing_until:
-                return Velocity(-0.15, turn)
+            if stamp < self._backing_until:
+                return Velocity(-0.15, self._backing_turn if self._next else turn)
             self._backing_until = None
             self._waypoint = None  # replan from where the robot ended up
-        self._still_since, wedged = _stalled(self._still_since, observation.stamp_ns, x, y,
-                                             WEDGED_NS)
+        self._still_since, wedged = _stalled(self._still_since, stamp, x, y, WEDGED_NS)
         if wedged:
-            return self._back_off(observation.stamp_ns, turn)
+            return self._back_off(stamp, turn)
+        if self._turns is not None and self._turns.to_and_fro(stamp, x, y, velocity):
+            return self._back_off(stamp, turn)
         if velocity.linear <= 0:
             self._moving_since = None
             return velocity
-        self._moving_since, blocked = _stalled(self._moving_since, observation.stamp_ns, x, y,
-                                               BLOCKED_NS)
+        self._moving_since, blocked = _stalled(self._moving_since, stamp, x, y, BLOCKED_NS)
         if blocked:
-            return self._back_off(observation.stamp_ns, turn)
+            if self._next:
+                touched = contact(self._base_grid, x, y, observation.odom.pose.yaw,
+                                  self.config.robot_radius_m)
+                if touched is not None:
+                    self.bumps.append(Bump(*touched, self.config.robot_radius_m + BUMP_MARGIN_M,
+                                           stamp + BUMP_NS))
+                    if turn_given is None:
+                        side = math.atan2(touched[1] - y, touched[0] - x) - observation.odom.pose.yaw
+                        turn = -math.copysign(BACK_OFF_TURN, math.remainder(side, 2 * math.pi))
+            return self._back_off(stamp, turn)
         return velocity
 
     def _back_off(self, stamp_ns: int, turn: float) -> Velocity:
         self._backing_until = stamp_ns + BACK_OFF_NS
+        self._backing_turn = turn
         self._back_offs += 1
+        if self._turns is not None:
+            self._turns.clear()
         return Velocity(-0.15, turn)
 
     @property
@@ -254,6 +325,104 @@ def _stalled(mark: tuple[int, float, float] | None, stamp_ns: int, x: float, y: 
     if stamp_ns - mark[0] > limit_ns:
         return None, True
     return mark, False
+
+
+@dataclass(frozen=True)
+class Bump:
+    """A place the robot was blocked at: the point it touched, what it weighs on the plans
+    (cells within ``radius_m`` of it count as occupied) and until when."""
+
+    x: float
+    y: float
+    radius_m: float
+    until_ns: int
+
+
+class BumpedGrid:
+    """``base`` with the cells within each bump's radius of it occupied as well (what the
+    planner reads)."""
+
+    def __init__(self, base: PlanningGrid, bumps: tuple[Bump, ...]) -> None:
+        self.base = base
+        self.bumps = bumps
+        self.resolution = base.resolution
+        self.cells = base.cells
+        self.origin = base.origin
+        self.inflated_m = base.inflated_m
+
+    def index(self, x: Points, y: Points) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        return self.base.index(x, y)
+
+    def occupied(self, window: tuple[int, int, int, int]) -> npt.NDArray[np.bool_]:
+        r0, r1, c0, c1 = window
+        occupied = np.array(self.base.occupied(window), dtype=bool)
+        res, origin = self.resolution, self.origin
+        xs = origin + (np.arange(c0, c1) + 0.5) * res
+        ys = origin + (np.arange(r0, r1) + 0.5) * res
+        for bump in self.bumps:
+            occupied |= np.hypot(xs[None, :] - bump.x, ys[:, None] - bump.y) <= bump.radius_m
+        return occupied
+
+
+def contact(grid: PlanningGrid, x: float, y: float, yaw: float,
+            robot_radius_m: float) -> tuple[float, float] | None:
+    """Where the robot at (x, y, yaw), blocked driving forward with what is ahead free, most
+    likely touches something: on its rim toward the middle of the grid's occupied cells within
+    CONTACT_M of its centre and CONTACT_RAD of its heading (a grid grown by the robot's radius
+    has them next to its centre on the side it touches); None when there are none, or as many on
+    either side (which side is not known)."""
+    res = grid.resolution
+    rows, cols = grid.index(np.array([x - CONTACT_M, x + CONTACT_M]),
+                            np.array([y - CONTACT_M, y + CONTACT_M]))
+    r0, r1 = max(0, int(rows[0])), min(grid.cells, int(rows[1]) + 1)
+    c0, c1 = max(0, int(cols[0])), min(grid.cells, int(cols[1]) + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    occupied = grid.occupied((r0, r1, c0, c1))
+    dx = np.broadcast_to(grid.origin + (np.arange(c0, c1) + 0.5) * res - x, occupied.shape)
+    dy = np.broadcast_to((grid.origin + (np.arange(r0, r1) + 0.5) * res - y)[:, None],
+                         occupied.shape)
+    side = np.abs(np.remainder(np.arctan2(dy, dx) - yaw + math.pi, 2 * math.pi) - math.pi)
+    near = occupied & (np.hypot(dx, dy) <= CONTACT_M) & (side <= CONTACT_RAD)
+    if not near.any():
+        return None
+    mx, my = float(dx[near].mean()), float(dy[near].mean())
+    if math.hypot(mx, my) < res:
+        return None
+    angle = math.atan2(my, mx)
+    rim = robot_radius_m + 0.02
+    return x + rim * math.cos(angle), y + rim * math.sin(angle)
+
+
+class _Turns:
+    """SearchRevision.NEXT: when the turn in place changed sides lately, while the robot stayed
+    within 5 cm of one place."""
+
+    def __init__(self) -> None:
+        self._mark: tuple[float, float] | None = None
+        self._sign = 0.0
+        self._flips: list[int] = []
+
+    def clear(self) -> None:
+        self._mark, self._sign, self._flips = None, 0.0, []
+
+    def to_and_fro(self, stamp_ns: int, x: float, y: float, velocity: Velocity) -> bool:
+        """Whether the turns in place changed sides TO_AND_FRO_FLIPS times within the last
+        TO_AND_FRO_NS without the robot moving 5 cm (the record is then cleared)."""
+        if self._mark is None or math.hypot(x - self._mark[0], y - self._mark[1]) > 0.05:
+            self.clear()
+            self._mark = (x, y)
+        if velocity.linear != 0.0 or abs(velocity.angular) < 0.2:
+            return False
+        sign = math.copysign(1.0, velocity.angular)
+        if self._sign and sign != self._sign:
+            self._flips.append(stamp_ns)
+        self._sign = sign
+        self._flips = [t for t in self._flips if stamp_ns - t <= TO_AND_FRO_NS]
+        if len(self._flips) >= TO_AND_FRO_FLIPS:
+            self.clear()
+            return True
+        return False
 
 
 @dataclass(frozen=True)
@@ -350,7 +519,7 @@ class TargetRule:
                 velocity = self.navigator.drive_to(observation, remembered.x, remembered.y,
                                                    self.arrive_m)
             else:
-                velocity = approach(target, observation, config)
+                velocity = self.navigator.approach(target, observation)
             return TargetStep(velocity, instance, reason)
         assert remembered is not None
         side = self._side.step(observation, self.navigator)
@@ -532,7 +701,7 @@ class SpotApproach:
         config = self.config
         if target is None:
             assert seen is not None
-            return approach(seen, observation, config)
+            return self.navigator.approach(seen, observation)
         self._choose(observation, target)
         spot, stamp = self.spot, observation.stamp_ns
         if spot is None:
@@ -570,7 +739,7 @@ class SpotApproach:
         depth = seen.position[2] if seen.position is not None else distance_to(observation, *target)
         if self._creep.stalled_ns(stamp, depth) > CREEP_STALL_NS:
             return self._give_up("no progress creeping at it")
-        return approach(seen, observation, config)
+        return self.navigator.approach(seen, observation)
 
     def _creep_at(self, observation: Observation, seen: Detection, target: tuple[float, float],
                   stamp_ns: int) -> Velocity:
@@ -656,7 +825,7 @@ class SpotApproach:
         if seen is not None:
             depth = seen.position[2] if seen.position is not None else math.inf
             if depth <= APPROACH_M:
-                return approach(seen, observation, config)
+                return self.navigator.approach(seen, observation)
         elif distance_to(observation, *target) < TARGET_HERE_M:
             bearing = bearing_to(observation, *target)
             turn = bearing if abs(bearing) > 0.15 else 1.0  # faced it and it is not there: look

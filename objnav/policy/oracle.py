@@ -23,7 +23,6 @@ from objnav.policy.base import (
     Observation,
     PolicyConfig,
     SearchRevision,
-    steer,
 )
 from objnav.policy.errors import PolicyError
 from objnav.policy.navigation import Navigator
@@ -387,6 +386,6 @@ class OracleSearch:
             return Action(Velocity(-0.1, 0.0), decision, plan)
         bearing = math.remainder(math.atan2(waypoint[1] - y, waypoint[0] - x) - yaw, 2 * math.pi)
         # Through what the camera shows free: the pose drifts a little from the scene's frame.
-        velocity = steer(bearing, float(self._travel[row, col]) if self._inside(row, col)
-                         else 1.0, observation, config)
+        velocity = self._navigator.steer(bearing, float(self._travel[row, col])
+                                         if self._inside(row, col) else 1.0, observation)
         return Action(self._navigator.unstick(observation, velocity), decision, plan)
