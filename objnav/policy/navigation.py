@@ -82,6 +82,10 @@ WEDGED_NS = 10_000_000_000
 # SearchRevision.NEXT: a search turn (steer with no heading free) is held from one step to the
 # next when they are at most this far apart (a control step is 0.1 s).
 SEARCH_HOLD_NS = 250_000_000
+# ... and once it has turned this far without a heading freeing up, the robot backs off: nothing
+# free with the goal in view, it stood within a few centimetres of a door jamb, and a heading
+# found further round led away from the door and back to the jamb, 8 s a round.
+SEARCH_TURN_RAD = math.pi / 2
 # Turning in place to and fro (the turn's sign changing TO_AND_FRO_FLIPS times within
 # TO_AND_FRO_NS) without moving 5 cm: back off, long before WEDGED_NS.
 TO_AND_FRO_NS = 2_000_000_000
@@ -146,6 +150,7 @@ class Navigator:
         self._next = config.search_revision >= SearchRevision.NEXT
         self._base_grid: PlanningGrid = self.depth_map  # the grid without the bumps
         self._search_turn: tuple[float, int] | None = None  # NEXT: its sign, when last made
+        self._searched_rad = 0.0  # NEXT: how far the search turn under way has turned
         self._turns: _Turns | None = _Turns() if self._next else None
         self.bumps: list[Bump] = []  # NEXT: where the robot was blocked, for a while
 
@@ -177,11 +182,21 @@ class Navigator:
         goes on the way it started while the steps follow one another."""
         if not self._next:
             return steer(bearing, distance, observation, self.config)
-        held = self._search_turn
-        searching = (held[0] if held is not None
-                     and observation.stamp_ns - held[1] <= SEARCH_HOLD_NS else None)
+        stamp, held = observation.stamp_ns, self._search_turn
+        searching = held[0] if held is not None and stamp - held[1] <= SEARCH_HOLD_NS else None
         velocity, sign = steer_searching(bearing, distance, observation, self.config, searching)
-        self._search_turn = None if sign is None else (sign, observation.stamp_ns)
+        if sign is None:
+            self._search_turn, self._searched_rad = None, 0.0
+            return velocity
+        if searching is None:
+            self._searched_rad = 0.0
+        elif velocity.linear == 0.0:
+            assert held is not None
+            self._searched_rad += abs(velocity.angular) * (stamp - held[1]) / 1e9
+        self._search_turn = (sign, stamp)
+        if self._searched_rad > SEARCH_TURN_RAD:
+            self._search_turn, self._searched_rad = None, 0.0
+            return self._back_off(stamp, math.copysign(BACK_OFF_TURN, sign))
         return velocity
 
     def approach(self, detection: Detection, observation: Observation) -> Velocity:
@@ -213,6 +228,9 @@ class Navigator:
             self.status, self.cost = plan.status, plan.cost
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
+            # NEXT: while a place the robot was blocked at weighs on the plans, the straight line
+            # to the waypoint cut the path's corner round it into the same chair.
+            keep_clear = keep_clear or bool(self.bumps)
             if keep_clear and reachable and plan.waypoint is not None:
                 self._waypoint = clear_waypoint(self.planner.grid, (ox, oy), plan.path,
                                                 plan.waypoint, self.planner.lookahead_m)

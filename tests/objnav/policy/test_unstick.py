@@ -3,6 +3,7 @@ spot backed off from within seconds, and the place the robot was blocked at weig
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ from objnav.messages import convert as c
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
 from objnav.policy.navigation import (
     BUMP_MARGIN_M,
+    SEARCH_TURN_RAD,
     TO_AND_FRO_NS,
     BumpedGrid,
     Navigator,
@@ -31,22 +33,32 @@ def _facing_a_wall(t: float, yaw: float, depth: float = 0.25,
                        depth, K, (), profile)
 
 
-def _turns(revision: SearchRevision) -> list[float]:
-    """The turns steering at a waypoint 2 m off whose bearing flips sign at every step, as it
+def _turns(revision: SearchRevision, steps: int) -> list[c.Velocity]:
+    """The commands steering at a waypoint 2 m off whose bearing flips sign at every step, as it
     did when the robot turned past it (0.11 rad per step at 1.09 rad/s) with a wall ahead."""
     navigator = Navigator(PolicyConfig(target="cup", search_revision=revision))
-    turns = []
-    for k in range(30):
+    commands = []
+    for k in range(steps):
         bearing = 0.05 if k % 2 == 0 else -0.05
-        turns.append(navigator.steer(bearing, 2.0, _facing_a_wall(k * 0.1, 0.0)).angular)
-    return turns
+        observation = _facing_a_wall(k * 0.1, 0.0)
+        commands.append(navigator.unstick(observation, navigator.steer(bearing, 2.0, observation)))
+    return commands
 
 
 def test_with_no_heading_free_the_turn_keeps_the_way_it_started() -> None:
-    turns = _turns(SearchRevision.NEXT)
+    turns = [v.angular for v in _turns(SearchRevision.NEXT, 14)]
     assert all(t > 0 for t in turns)  # started to the left with the bearing, kept on
-    old = _turns(SearchRevision.VIEW_AWARE)
-    assert sum(1 for a, b in zip(old, old[1:], strict=False) if a * b < 0) == len(old) - 1
+    old = [v.angular for v in _turns(SearchRevision.VIEW_AWARE, 14)]
+    assert sum(1 for a, b in itertools.pairwise(old) if a * b < 0) == len(old) - 1
+
+
+def test_a_search_turn_that_finds_nothing_free_in_a_quarter_turn_backs_off() -> None:
+    commands = _turns(SearchRevision.NEXT, 40)
+    first = next(k for k, v in enumerate(commands) if v.linear < 0)
+    turned = sum(abs(v.angular) * 0.1 for v in commands[1:first])
+    assert SEARCH_TURN_RAD - 0.15 <= turned <= SEARCH_TURN_RAD + 0.15
+    assert all(v.linear < 0 and v.angular > 0 for v in commands[first:first + 10])  # on round
+    assert all(v.linear >= 0 for v in _turns(SearchRevision.VIEW_AWARE, 40))
 
 
 def test_the_search_turn_goes_on_past_the_goal_until_the_goal_is_in_view_and_free() -> None:
