@@ -356,17 +356,22 @@ class Bump:
     until_ns: int
 
 
+@dataclass(eq=False)
 class BumpedGrid:
     """``base`` with the cells within each bump's radius of it occupied as well (what the
-    planner reads)."""
+    planner reads). A dataclass: a replay snapshot may hold one."""
 
-    def __init__(self, base: PlanningGrid, bumps: tuple[Bump, ...]) -> None:
-        self.base = base
-        self.bumps = bumps
-        self.resolution = base.resolution
-        self.cells = base.cells
-        self.origin = base.origin
-        self.inflated_m = base.inflated_m
+    base: PlanningGrid
+    bumps: tuple[Bump, ...]
+    resolution: float = field(init=False)
+    cells: int = field(init=False)
+    origin: float = field(init=False)
+    inflated_m: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        base = self.base
+        self.resolution, self.cells = base.resolution, base.cells
+        self.origin, self.inflated_m = base.origin, base.inflated_m
 
     def index(self, x: Points, y: Points) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
         return self.base.index(x, y)
@@ -412,32 +417,32 @@ def contact(grid: PlanningGrid, x: float, y: float, yaw: float,
     return x + rim * math.cos(angle), y + rim * math.sin(angle)
 
 
+@dataclass
 class _Turns:
     """SearchRevision.NEXT: when the turn in place changed sides lately, while the robot stayed
-    within 5 cm of one place."""
+    within 5 cm of one place (``mark``). A dataclass: a replay snapshot holds it."""
 
-    def __init__(self) -> None:
-        self._mark: tuple[float, float] | None = None
-        self._sign = 0.0
-        self._flips: list[int] = []
+    mark: tuple[float, float] | None = None
+    sign: float = 0.0
+    flips: list[int] = field(default_factory=list)
 
     def clear(self) -> None:
-        self._mark, self._sign, self._flips = None, 0.0, []
+        self.mark, self.sign, self.flips = None, 0.0, []
 
     def to_and_fro(self, stamp_ns: int, x: float, y: float, velocity: Velocity) -> bool:
         """Whether the turns in place changed sides TO_AND_FRO_FLIPS times within the last
         TO_AND_FRO_NS without the robot moving 5 cm (the record is then cleared)."""
-        if self._mark is None or math.hypot(x - self._mark[0], y - self._mark[1]) > 0.05:
+        if self.mark is None or math.hypot(x - self.mark[0], y - self.mark[1]) > 0.05:
             self.clear()
-            self._mark = (x, y)
+            self.mark = (x, y)
         if velocity.linear != 0.0 or abs(velocity.angular) < 0.2:
             return False
         sign = math.copysign(1.0, velocity.angular)
-        if self._sign and sign != self._sign:
-            self._flips.append(stamp_ns)
-        self._sign = sign
-        self._flips = [t for t in self._flips if stamp_ns - t <= TO_AND_FRO_NS]
-        if len(self._flips) >= TO_AND_FRO_FLIPS:
+        if self.sign and sign != self.sign:
+            self.flips.append(stamp_ns)
+        self.sign = sign
+        self.flips = [t for t in self.flips if stamp_ns - t <= TO_AND_FRO_NS]
+        if len(self.flips) >= TO_AND_FRO_FLIPS:
             self.clear()
             return True
         return False
