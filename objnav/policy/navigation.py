@@ -182,6 +182,9 @@ class Navigator:
         goes on the way it started while the steps follow one another."""
         if not self._next:
             return steer(bearing, distance, observation, self.config)
+        if self._backing_until is not None:  # unstick overrides it: no search is under way
+            self._search_turn, self._searched_rad = None, 0.0
+            return steer(bearing, distance, observation, self.config)
         stamp, held = observation.stamp_ns, self._search_turn
         searching = held[0] if held is not None and stamp - held[1] <= SEARCH_HOLD_NS else None
         velocity, sign = steer_searching(bearing, distance, observation, self.config, searching)

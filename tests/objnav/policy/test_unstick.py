@@ -182,3 +182,18 @@ def test_before_next_blocked_back_offs_mark_nothing_and_alternate() -> None:
             turns.append(velocity.angular)
     assert not navigator.bumps and navigator.planner.grid is grid
     assert turns[0] < 0 and all(t > 0 for t in turns[1:])  # revision 4's turns, as logged
+
+
+def test_the_turns_steered_while_backing_off_count_for_no_search() -> None:
+    navigator = Navigator(PolicyConfig(target="cup"))
+    commands = []
+    for k in range(40):  # backed off from turns to and fro, then steered at a wall
+        observation = _facing_a_wall(k * 0.1, 0.0)
+        steered = navigator.steer(0.05, 2.0, observation)
+        command = steered if k >= 5 else c.Velocity(0.0, 1.09 if k % 2 else -1.09)
+        commands.append(navigator.unstick(observation, command))
+    backing = [k for k, v in enumerate(commands) if v.linear < 0]
+    assert backing[0] <= 5
+    end = next(k for k in range(backing[0], 40) if commands[k].linear >= 0)
+    # The search starts after the back-off: a quarter turn (15 steps) before the next one.
+    assert all(v.linear >= 0 for v in commands[end:end + 14])
