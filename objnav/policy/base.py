@@ -92,10 +92,20 @@ class SearchRevision(IntEnum):
     # and in line of sight is turned to until first in view; one in view for 1.5 s in all from
     # within 1.5 m that is still a frontier is given up as seen (frontier, exploration).
     VIEW_AWARE = 4
-    NEXT = 5
+    # VIEW_AWARE with the robot knowing when it makes progress. Semantic-frontier's give-ups
+    # mended for frontiers that move: no progress is measured along the planned path too, and a
+    # frontier that recedes before the robot (the map grows as it drives) counts as progress
+    # (frontier.RECEDED_M); its candidates pay for the turn to face them (up to 0.45 m of travel
+    # for a goal behind). The decision node finishes a look-around before it chooses a related
+    # object (the start's turn always), so that it chooses among all the turn shows. The driving
+    # unsticks itself (objnav.policy.navigation): a search turn with no heading free is held the way
+    # it started and backed off from after a quarter turn, turns to and fro on the spot are
+    # backed off from within 2 s, and a place the robot was blocked at weighs on the plans for
+    # 30 s.
+    PROGRESS_AWARE = 5
 
 
-LATEST_SEARCH = SearchRevision.NEXT
+LATEST_SEARCH = SearchRevision.PROGRESS_AWARE
 # What a new recording runs unless told (--set search_revision=N). SIDES_FIRST stayed opt-in:
 # on the SLAM map it gave up approach spots it was driving to (a kitchenette cup, 0.6 m away,
 # not reached in 25 s that ORIGINAL reaches in 12 s). SIDES_NEAR, measured against ORIGINAL on
@@ -111,7 +121,7 @@ LATEST_SEARCH = SearchRevision.NEXT
 # 25.9 -> 16.9 s (semantic-frontier, seeds 0-3) and 27.1 -> 12.6 s (semantic); semantic's
 # keyboard seeds 0-2 84.7 -> 55.5 s, teddy bear 0-5 1055 -> 906 s in all; semantic-frontier on
 # tuning scenes (generated:3 from seed 4000) 11/12, SPL 0.543 -> 12/12, 0.600.
-DEFAULT_SEARCH = SearchRevision.NEXT
+DEFAULT_SEARCH = SearchRevision.PROGRESS_AWARE
 
 
 @dataclass

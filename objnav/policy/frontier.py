@@ -8,10 +8,10 @@ near it promise (relatedness, discounted by their distance from it) plus what th
 suggest promises (the model's room table: which classes a room of each type shows, and how often
 the target), scaled down for small frontiers; an object is worth its relatedness; either is
 discounted by the robot's geodesic travel distance to it (fast marching over the map) and
-(SearchRevision.NEXT) the travel forgone while turning to face it. The best is the goal until one
+(SearchRevision.PROGRESS_AWARE) the travel forgone while turning to face it. The best is the goal until one
 beats it by the switch margin; frontiers are driven to until they are seen past, objects until
 reached (then they and what stands beside them count as visited), either given up when the robot
-gets no nearer for a while (SearchRevision.NEXT: in a straight line, along the path, or by a
+gets no nearer for a while (SearchRevision.PROGRESS_AWARE: in a straight line, along the path, or by a
 frontier receding before it). The robot looks round once at the start, so that the first choice
 is made on the whole surroundings. The target, seen or remembered, is approached as by the
 decision node. Random moves only when the map offers nothing at all.
@@ -54,10 +54,10 @@ from objnav.policy.random_search import RandomSearch
 
 EVALUATE_NS = 1_000_000_000
 STUCK_NS = 6_000_000_000
-# Closer by this much (in a straight line; SearchRevision.NEXT: or along the planned path) is
+# Closer by this much (in a straight line; SearchRevision.PROGRESS_AWARE: or along the planned path) is
 # progress toward a goal.
 PROGRESS_M = 0.2
-# SearchRevision.NEXT: a frontier goal that moved this far since the last progress while the robot
+# SearchRevision.PROGRESS_AWARE: a frontier goal that moved this far since the last progress while the robot
 # moved this far too receded before it (the map grew as it drove): progress, measured afresh to
 # where the goal is now. Both are asked for: a goal that jumps with the map's noise while the
 # robot stands still is no progress.
@@ -115,7 +115,7 @@ class FrontierWeights:
     # still there is given up as seen (what lies behind it is hidden from here).
     reach_m: float = 2.5
     seen_m: float = 1.5
-    # SearchRevision.NEXT: a candidate costs, on top of its travel, the travel the robot forgoes
+    # SearchRevision.PROGRESS_AWARE: a candidate costs, on top of its travel, the travel the robot forgoes
     # while it turns in place to face it (|bearing| / max_angular_rps * max_linear_mps, times
     # this): a goal behind the robot costs up to 0.45 m more than one ahead, so that of two
     # frontiers of like worth the one ahead is driven to (a third of the goals in the last
@@ -155,7 +155,7 @@ class _Goal:
 
 @dataclass
 class _Progress:
-    """SearchRevision.NEXT: the last progress toward the goal: when, the straight distance and the
+    """SearchRevision.PROGRESS_AWARE: the last progress toward the goal: when, the straight distance and the
     planned path's cost to it then (inf: no plan), and where the goal and the robot were."""
 
     stamp_ns: int
@@ -204,9 +204,9 @@ class SemanticFrontierSearch:
         self._goal: _Goal | None = None
         self._evaluated_at: int | None = None
         self._progress: tuple[int, float] | None = None
-        self._progress_next: _Progress | None = None  # SearchRevision.NEXT's, instead
-        # SearchRevision.NEXT: no progress measured along the path too, turns cost travel.
-        self._revision_next = config.search_revision >= SearchRevision.NEXT
+        self._path_progress: _Progress | None = None  # SearchRevision.PROGRESS_AWARE's, instead
+        # SearchRevision.PROGRESS_AWARE: no progress measured along the path too, turns cost travel.
+        self._progress_aware = config.search_revision >= SearchRevision.PROGRESS_AWARE
         self._given_up = GivenUp(
             self.weights.given_up_m, GIVEN_UP_NS,
             self.weights.given_up_for_good
@@ -223,7 +223,7 @@ class SemanticFrontierSearch:
         self._target_in_room = {place: shares.get(config.target, 0.0) / likeliest
                                 for place, shares in self._rooms.items()} if likeliest > 0 else {}
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
-        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
+        self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
         self._grid: FrontierGrid | None = None  # the latest step's
         # SearchRevision.VIEW_AWARE: the frontier goal being looked at (_Viewing).
         self._view: _Viewing | None = None
@@ -267,7 +267,7 @@ class SemanticFrontierSearch:
         self._rooms_near = {}
         scored: list[tuple[float, _Goal, Candidate]] = []
         frontiers = find_frontiers(grid, w.min_frontier_cells, window,
-                                   w.gain_radius_m if self._next else None)
+                                   w.gain_radius_m if self._view_aware else None)
         for index, frontier in enumerate(frontiers):
             scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
                                                    related))
@@ -314,7 +314,7 @@ class SemanticFrontierSearch:
                 promise, near = value, memory.class_name
         room, room_value = self._room_of(frontier.centroid)
         size = min(1.0, math.sqrt(frontier.cells / 20))
-        if self._next:
+        if self._view_aware:
             size *= min(1.0, frontier.gain_m2 / w.gain_full_m2)
         value = (w.frontier_base + promise + w.room_weight * room_value) * size
         score = value * math.exp(-(distance + self._turn_m(gx, gy)) / w.distance_scale_m)
@@ -326,9 +326,9 @@ class SemanticFrontierSearch:
         return [(score, goal, Candidate(label, value, score, distance, (gx, gy, 0.0), index))]
 
     def _turn_m(self, x: float, y: float) -> float:
-        """SearchRevision.NEXT: the travel (m) forgone while turning in place to face (x, y) from
+        """SearchRevision.PROGRESS_AWARE: the travel (m) forgone while turning in place to face (x, y) from
         the robot's heading at the latest candidates (0 before the revision)."""
-        if not self._revision_next:
+        if not self._progress_aware:
             return 0.0
         bearing = wrap(math.atan2(y - self._here[1], x - self._here[0]) - self._yaw)
         return (self.weights.turn_weight * abs(bearing) / self.config.max_angular_rps
@@ -436,7 +436,7 @@ class SemanticFrontierSearch:
             return None
         _, _, distance, (gx, gy) = min(options)
         self._goal = _Goal(_Kind.FRONTIER, gx, gy, 0.0, LAST_RESORT, blind=True)
-        self._phase, self._progress, self._progress_next, self._unreachable = _Phase.GO, None, None, 0
+        self._phase, self._progress, self._path_progress, self._unreachable = _Phase.GO, None, None, 0
         return self._decide(observation, DecisionMode.EXPLORE_FRONTIER,
                             f"no frontier or related object left: the {LAST_RESORT}, "
                             f"{distance:.1f} m away", [])
@@ -488,7 +488,7 @@ class SemanticFrontierSearch:
             self._goal = current
             return None
         previous = self._goal
-        self._goal, self._progress, self._progress_next, self._unreachable = best, None, None, 0
+        self._goal, self._progress, self._path_progress, self._unreachable = best, None, None, 0
         self._phase = _Phase.GO
         mode = (DecisionMode.EXPLORE_FRONTIER if best.kind is _Kind.FRONTIER
                 else DecisionMode.APPROACH_RELATED)
@@ -519,14 +519,14 @@ class SemanticFrontierSearch:
         distance = distance_to(observation, goal.x, goal.y)
         arrive = w.object_arrive_m if goal.kind is _Kind.OBJECT else w.frontier_arrive_m
         reached = distance < arrive
-        stuck = (self._stalled(observation, goal, distance) if self._revision_next
+        stuck = (self._stalled(observation, goal, distance) if self._progress_aware
                  else self._stuck(observation, distance))
         if self._navigator.status is PlanStatus.UNREACHABLE:
             self._unreachable += 1
             self._navigator.status = PlanStatus.OK  # counted once per plan
         unreachable = self._unreachable >= UNREACHABLE_PLANS and not goal.blind
         seen, turn = False, None
-        if self._next and goal.kind is _Kind.FRONTIER and not (reached or stuck or unreachable):
+        if self._view_aware and goal.kind is _Kind.FRONTIER and not (reached or stuck or unreachable):
             seen, turn = self._viewing(observation, goal, distance)
         if turn is not None:
             return Action(turn, decision)
@@ -535,7 +535,7 @@ class SemanticFrontierSearch:
             why = ("reached" if reached else "no progress" if stuck else "unreachable"
                    if unreachable else "seen and still a frontier")
             self._goal, self._evaluated_at, self._progress = None, None, None
-            self._progress_next = None
+            self._path_progress = None
             if goal.kind is _Kind.OBJECT:
                 assert goal.memory is not None
                 goal.memory.visited = True
@@ -595,7 +595,7 @@ class SemanticFrontierSearch:
         return observation.stamp_ns - self._progress[0] > STUCK_NS
 
     def _stalled(self, observation: Observation, goal: _Goal, distance: float) -> bool:
-        """SearchRevision.NEXT's no progress: STUCK_NS without PROGRESS_M closer in a straight line
+        """SearchRevision.PROGRESS_AWARE's no progress: STUCK_NS without PROGRESS_M closer in a straight line
         or along the planned path (a path round a table need not near the goal in a straight
         line), nor the goal receding before the moving robot (RECEDED_M). Before, only the
         straight line counted, to a frontier that moved every second as the map grew: 45 of
@@ -603,7 +603,7 @@ class SemanticFrontierSearch:
         here = observation.odom.pose.position[:2]
         where = (float(here[0]), float(here[1]))
         cost = goal.travel
-        mark = self._progress_next
+        mark = self._path_progress
         if mark is not None:
             closer = distance < mark.distance - PROGRESS_M
             along = math.isfinite(cost) and math.isfinite(mark.cost) and cost < mark.cost - PROGRESS_M
@@ -614,7 +614,7 @@ class SemanticFrontierSearch:
                 if math.isfinite(cost) and not math.isfinite(mark.cost):
                     mark.cost = cost  # the first travel known since the last progress
                 return observation.stamp_ns - mark.stamp_ns > STUCK_NS
-        self._progress_next = _Progress(observation.stamp_ns, distance, cost, (goal.x, goal.y),
+        self._path_progress = _Progress(observation.stamp_ns, distance, cost, (goal.x, goal.y),
                                         where)
         return False
 

@@ -79,7 +79,7 @@ CREEP_AIM_RAD = 0.15
 SPOT_ROOM_M = 0.8
 # Not moved for this long, whatever the commands (turning to and fro in a doorway): back off.
 WEDGED_NS = 10_000_000_000
-# SearchRevision.NEXT: a search turn (steer with no heading free) is held from one step to the
+# SearchRevision.PROGRESS_AWARE: a search turn (steer with no heading free) is held from one step to the
 # next when they are at most this far apart (a control step is 0.1 s).
 SEARCH_HOLD_NS = 250_000_000
 # ... and once it has turned this far without a heading freeing up, the robot backs off: nothing
@@ -144,15 +144,15 @@ class Navigator:
         self._planned_for: tuple[float, float] | None = None
         self._moving_since: tuple[int, float, float] | None = None
         self._backing_until: int | None = None
-        self._backing_turn = 0.0  # NEXT: the turn the back-off started with, kept to its end
+        self._backing_turn = 0.0  # PROGRESS_AWARE: the turn the back-off started with, kept to its end
         self._back_offs = 0
         self._still_since: tuple[int, float, float] | None = None
-        self._next = config.search_revision >= SearchRevision.NEXT
+        self._progress_aware = config.search_revision >= SearchRevision.PROGRESS_AWARE
         self._base_grid: PlanningGrid = self.depth_map  # the grid without the bumps
-        self._search_turn: tuple[float, int] | None = None  # NEXT: its sign, when last made
-        self._searched_rad = 0.0  # NEXT: how far the search turn under way has turned
-        self._turns: _Turns | None = _Turns() if self._next else None
-        self.bumps: list[Bump] = []  # NEXT: where the robot was blocked, for a while
+        self._search_turn: tuple[float, int] | None = None  # PROGRESS_AWARE: its sign, when last made
+        self._searched_rad = 0.0  # PROGRESS_AWARE: how far the search turn under way has turned
+        self._turns: _Turns | None = _Turns() if self._progress_aware else None
+        self.bumps: list[Bump] = []  # PROGRESS_AWARE: where the robot was blocked, for a while
 
     def observe(self, observation: Observation) -> None:
         self.path = None
@@ -178,9 +178,9 @@ class Navigator:
         return self._base_grid
 
     def steer(self, bearing: float, distance: float, observation: Observation) -> Velocity:
-        """objnav.policy.base.steer; from SearchRevision.NEXT a search turn (no heading free)
+        """objnav.policy.base.steer; from SearchRevision.PROGRESS_AWARE a search turn (no heading free)
         goes on the way it started while the steps follow one another."""
-        if not self._next:
+        if not self._progress_aware:
             return steer(bearing, distance, observation, self.config)
         if self._backing_until is not None:  # unstick overrides it: no search is under way
             self._search_turn, self._searched_rad = None, 0.0
@@ -205,7 +205,7 @@ class Navigator:
     def approach(self, detection: Detection, observation: Observation) -> Velocity:
         """objnav.policy.base.approach, steering as ``steer`` does."""
         config = self.config
-        if not self._next or observation.intrinsics is None:
+        if not self._progress_aware or observation.intrinsics is None:
             return approach(detection, observation, config)
         bearing = bearing_of(detection, observation.intrinsics)
         distance = detection.position[2] if detection.position else math.inf
@@ -231,7 +231,7 @@ class Navigator:
             self.status, self.cost = plan.status, plan.cost
             reachable = plan.status is not PlanStatus.UNREACHABLE
             self._waypoint = plan.waypoint if reachable else (x, y)
-            # NEXT: while a place the robot was blocked at weighs on the plans, the straight line
+            # PROGRESS_AWARE: while a place the robot was blocked at weighs on the plans, the straight line
             # to the waypoint cut the path's corner round it into the same chair.
             keep_clear = keep_clear or bool(self.bumps)
             if keep_clear and reachable and plan.waypoint is not None:
@@ -249,7 +249,7 @@ class Navigator:
         """Back off when forward commands have not moved the robot for a while (a door jamb
         or table corner beside the robot, out of the camera's view) or any commands for longer
         (turning to and fro in a doorway), turning at ``turn`` rad/s or, by default, to either
-        side in turn (which side the obstacle is on is not known). From SearchRevision.NEXT also
+        side in turn (which side the obstacle is on is not known). From SearchRevision.PROGRESS_AWARE also
         when turns in place change sides TO_AND_FRO_FLIPS times in TO_AND_FRO_NS without the
         robot moving; blocked driving forward, the place it touches (``contact``) weighs on the
         plans for BUMP_NS, and by default the back-off turns away from it."""
@@ -260,7 +260,7 @@ class Navigator:
             turn = BACK_OFF_TURN if self._back_offs % 2 else -BACK_OFF_TURN
         if self._backing_until is not None:
             if stamp < self._backing_until:
-                return Velocity(-0.15, self._backing_turn if self._next else turn)
+                return Velocity(-0.15, self._backing_turn if self._progress_aware else turn)
             self._backing_until = None
             self._waypoint = None  # replan from where the robot ended up
         self._still_since, wedged = _stalled(self._still_since, stamp, x, y, WEDGED_NS)
@@ -273,7 +273,7 @@ class Navigator:
             return velocity
         self._moving_since, blocked = _stalled(self._moving_since, stamp, x, y, BLOCKED_NS)
         if blocked:
-            if self._next:
+            if self._progress_aware:
                 touched = contact(self._base_grid, x, y, observation.odom.pose.yaw,
                                   self.config.robot_radius_m)
                 if touched is not None:
@@ -422,7 +422,7 @@ def contact(grid: PlanningGrid, x: float, y: float, yaw: float,
 
 @dataclass
 class _Turns:
-    """SearchRevision.NEXT: when the turn in place changed sides lately, while the robot stayed
+    """SearchRevision.PROGRESS_AWARE: when the turn in place changed sides lately, while the robot stayed
     within 5 cm of one place (``mark``). A dataclass: a replay snapshot holds it."""
 
     mark: tuple[float, float] | None = None

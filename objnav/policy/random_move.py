@@ -11,7 +11,7 @@ the same floor twice. There is no prior in it: which object might be where plays
 first move of an episode is a full turn on the spot, so that the first draw is made on a map of
 the whole surroundings. Since SearchRevision.VIEW_AWARE the turn at a goal reached shows what the
 map has not seen within reach and no more (look_sweep): part of a turn, the shorter way round.
-Since SearchRevision.NEXT the decision node finishes a look-around before it chooses a related
+Since SearchRevision.PROGRESS_AWARE the decision node finishes a look-around before it chooses a related
 object (look_step).
 """
 
@@ -110,7 +110,7 @@ class RandomMoves:
         self._looked = not self.weights.look_first
         self._given_up: list[tuple[int, float, float]] = []  # (when, x, y)
         self._kept = config.search_revision >= SearchRevision.GIVEN_UP_KEPT
-        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
+        self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
         self._failures = 0  # goals given up in a row
 
@@ -131,7 +131,7 @@ class RandomMoves:
     def looked_around(self) -> None:
         """SearchRevision.VIEW_AWARE: the owner has just looked around here (at a related object):
         the first move's turn would show the same again."""
-        if self._next:
+        if self._view_aware:
             self._looked = True
 
     @property
@@ -140,7 +140,7 @@ class RandomMoves:
         return self._looked
 
     def look_step(self, observation: Observation) -> Velocity | None:
-        """SearchRevision.NEXT: the step of the look-around in progress; None when there is none
+        """SearchRevision.PROGRESS_AWARE: the step of the look-around in progress; None when there is none
         or it has just ended (the next act starts a new move). The owner finishes a look before
         it chooses, so that it chooses among everything the look shows."""
         if self._kind is not MoveKind.LOOK:
@@ -226,7 +226,7 @@ class RandomMoves:
         """The turn at a goal reached (rad, signed; 0: none): a full one where a turn could show
         something new (_unseen_near) before SearchRevision.VIEW_AWARE, since just as far as the
         unseen within reach needs (look_sweep)."""
-        if not (self._next and self.weights.look_sweep):
+        if not (self._view_aware and self.weights.look_sweep):
             return FULL_TURN if self._unseen_near(observation) else 0.0
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
                               else self._navigator.depth_map)

@@ -11,7 +11,7 @@ Since SearchRevision.VIEW_AWARE the turns take no longer than what they can show
 (at an object or a random move's goal) goes the shorter way round and only as far as brings the
 unseen space within reach into view, and there is none where everything there is seen
 (random_move.look_sweep); the random moves' first turn is left out after a turn at an object.
-Since SearchRevision.NEXT a look-around is finished before the decision node chooses (the
+Since SearchRevision.PROGRESS_AWARE a look-around is finished before the decision node chooses (the
 target still ends it): the episode's first turn is made even with a related object in view, and
 the random moves' turns at their goals are not cut short by the first related object in view,
 so that the choice is made among everything the turn shows.
@@ -78,8 +78,8 @@ class SemanticSearch:
         self._goal_score = 0.0
         self._look_turned = 0.0
         self._look_angle = FULL_TURN  # of the current look, signed: left positive
-        self._next = config.search_revision >= SearchRevision.VIEW_AWARE
-        self._finish_looks = config.search_revision >= SearchRevision.NEXT
+        self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
+        self._finish_looks = config.search_revision >= SearchRevision.PROGRESS_AWARE
         self._last_yaw: float | None = None
         self._progress: tuple[int, float] | None = None
         self._unreachable = 0
@@ -134,7 +134,7 @@ class SemanticSearch:
     def _arrival_look(self, observation: Observation) -> float:
         """The turn at an object reached (rad, signed; 0: none): the paper's full turn before
         SearchRevision.VIEW_AWARE; since, as far as the unseen within look_reach_m needs."""
-        if not self._next:
+        if not self._view_aware:
             return FULL_TURN
         grid: FrontierGrid = (observation.grid if isinstance(observation.grid, MapGrid)
                               else self._navigator.depth_map)
@@ -214,7 +214,7 @@ class SemanticSearch:
 
     def _look_first(self, observation: Observation,
                     candidates: list[tuple[float, Remembered, Candidate]]) -> Action | None:
-        """SearchRevision.NEXT: the random moves' look-arounds (the first turn of the episode,
+        """SearchRevision.PROGRESS_AWARE: the random moves' look-arounds (the first turn of the episode,
         the turns at their goals) are finished before a related object is chosen, the start's
         even with one in view; None once there is none to make. Cut short by the first object
         of any relatedness in view, the start's turn left the robot heading for a cup (0.16 to

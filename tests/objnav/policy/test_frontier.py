@@ -293,7 +293,7 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
 def test_a_frontier_receding_before_the_robot_driving_at_speed_is_not_given_up() -> None:
     # A corridor whose far end the map shows only 2.2 m ahead of the robot, which drives down it
     # at full speed: the frontier goal recedes 0.26 m every second and the straight distance to
-    # it never shrinks. VIEW_AWARE gave it up for no progress after STUCK_NS; from NEXT on the
+    # it never shrinks. VIEW_AWARE gave it up for no progress after STUCK_NS; from PROGRESS_AWARE on the
     # receding goal is progress.
     from objnav.policy.frontier import STUCK_NS
 
@@ -301,7 +301,7 @@ def test_a_frontier_receding_before_the_robot_driving_at_speed_is_not_given_up()
         return map_grid(room(14.0, 1.5, unknown_beyond=x + 1.0 + 2.2), -1.0, 0.0)
 
     reasons: dict[SearchRevision, list[str]] = {}
-    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.NEXT):
+    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.PROGRESS_AWARE):
         policy = frontier_search_at(revision)
         actions, t = look_round(policy, 0.0, 0.75, grid=corridor(0.0))
         first = actions[-1].decision
@@ -316,7 +316,7 @@ def test_a_frontier_receding_before_the_robot_driving_at_speed_is_not_given_up()
             if action.decision is not None:
                 reasons[revision].append(action.decision.reason)
     assert any(r.endswith("no progress: choosing again") for r in reasons[SearchRevision.VIEW_AWARE])
-    assert not any("no progress" in r for r in reasons[SearchRevision.NEXT])
+    assert not any("no progress" in r for r in reasons[SearchRevision.PROGRESS_AWARE])
 
 
 def test_a_frontier_that_moves_while_the_robot_stands_is_still_no_progress() -> None:
@@ -325,7 +325,7 @@ def test_a_frontier_that_moves_while_the_robot_stands_is_still_no_progress() -> 
     def corridor(reach: float) -> MapGrid:
         return map_grid(room(14.0, 1.5, unknown_beyond=1.0 + reach), -1.0, 0.0)
 
-    policy = frontier_search_at(SearchRevision.NEXT)
+    policy = frontier_search_at(SearchRevision.PROGRESS_AWARE)
     _, t = look_round(policy, 0.0, 0.75, grid=corridor(2.2))
     reasons = []
     for step in range(100):
@@ -338,12 +338,12 @@ def test_a_frontier_that_moves_while_the_robot_stands_is_still_no_progress() -> 
 
 def test_from_next_on_a_frontier_behind_the_robot_costs_more_than_one_ahead() -> None:
     # open_room from its middle: the doorways at either end are as far by travel. VIEW_AWARE
-    # takes the same one whichever way the robot faces; from NEXT on, the one ahead.
+    # takes the same one whichever way the robot faces; from PROGRESS_AWARE on, the one ahead.
     from objnav.policy.frontier import SemanticFrontierSearch
 
     grid = map_grid(open_room(), -1.0, 0.0)
     chosen: dict[tuple[SearchRevision, float], tuple[float, float]] = {}
-    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.NEXT):
+    for revision in (SearchRevision.VIEW_AWARE, SearchRevision.PROGRESS_AWARE):
         for yaw in (0.0, math.pi):
             policy = frontier_search_at(revision)
             assert isinstance(policy, SemanticFrontierSearch)
@@ -354,8 +354,8 @@ def test_from_next_on_a_frontier_behind_the_robot_costs_more_than_one_ahead() ->
             chosen[revision, yaw] = (east[0], west[0])
     old_east, old_west = chosen[SearchRevision.VIEW_AWARE, 0.0]
     assert chosen[SearchRevision.VIEW_AWARE, math.pi] == (old_east, old_west)
-    east_facing = chosen[SearchRevision.NEXT, 0.0]
-    west_facing = chosen[SearchRevision.NEXT, math.pi]
+    east_facing = chosen[SearchRevision.PROGRESS_AWARE, 0.0]
+    west_facing = chosen[SearchRevision.PROGRESS_AWARE, math.pi]
     assert east_facing[0] > east_facing[1] and west_facing[1] > west_facing[0]
     # Behind costs the travel of a half turn: 0.45 m at 1.82 rad/s and 0.26 m/s.
     half_turn = math.exp(-math.pi / 1.82 * 0.26 / 4.0)

@@ -37,7 +37,7 @@ def observe(t: float, x: float, y: float, yaw: float,
 
 
 def policy(target: str = "cup", revision: SearchRevision = SearchRevision.VIEW_AWARE) -> Policy:
-    """The decision node; before SearchRevision.NEXT it chooses from its first step on."""
+    """The decision node; before SearchRevision.PROGRESS_AWARE it chooses from its first step on."""
     return make_policy(Strategy.SEMANTIC, PolicyConfig(
         target=target, model=load_model("paper-office"), search_revision=revision),
         np.random.default_rng(0))
@@ -196,9 +196,9 @@ def start_decisions(revision: SearchRevision, grid: MapGrid | None = None
 
 def test_revision_next_finishes_the_start_look_before_choosing() -> None:
     # VIEW_AWARE heads for the plant in the first frame and never turns round to the book;
-    # NEXT makes the whole first turn, then heads for the most related of all it saw.
+    # PROGRESS_AWARE makes the whole first turn, then heads for the most related of all it saw.
     old = start_decisions(SearchRevision.VIEW_AWARE)
-    new = start_decisions(SearchRevision.NEXT)
+    new = start_decisions(SearchRevision.PROGRESS_AWARE)
     assert old[0].mode is c.DecisionMode.APPROACH_RELATED
     assert old[0].chosen_class == "potted plant"
     assert not any(d.chosen_class == "book" for d in old)
@@ -210,7 +210,7 @@ def test_revision_next_finishes_the_start_look_before_choosing() -> None:
 
 
 def test_revision_next_still_takes_the_target_during_the_look() -> None:
-    p = policy(revision=SearchRevision.NEXT)
+    p = policy(revision=SearchRevision.PROGRESS_AWARE)
     first = p.act(observed(0, 0, 0, 0, [("book", 2, (1.5, 0.0))]))
     assert first.decision is not None and first.decision.mode is c.DecisionMode.LOOK_AROUND
     action = p.act(observed(0.1, 0, 0, 0.12, [("cup", 7, (2.0, 0.5))]))

@@ -1,4 +1,4 @@
-"""SearchRevision.NEXT's driving: a search turn held the way it started, turns to and fro on the
+"""SearchRevision.PROGRESS_AWARE's driving: a search turn held the way it started, turns to and fro on the
 spot backed off from within seconds, and the place the robot was blocked at weighed on the plans."""
 
 from __future__ import annotations
@@ -46,14 +46,14 @@ def _turns(revision: SearchRevision, steps: int) -> list[c.Velocity]:
 
 
 def test_with_no_heading_free_the_turn_keeps_the_way_it_started() -> None:
-    turns = [v.angular for v in _turns(SearchRevision.NEXT, 14)]
+    turns = [v.angular for v in _turns(SearchRevision.PROGRESS_AWARE, 14)]
     assert all(t > 0 for t in turns)  # started to the left with the bearing, kept on
     old = [v.angular for v in _turns(SearchRevision.VIEW_AWARE, 14)]
     assert sum(1 for a, b in itertools.pairwise(old) if a * b < 0) == len(old) - 1
 
 
 def test_a_search_turn_that_finds_nothing_free_in_a_quarter_turn_backs_off() -> None:
-    commands = _turns(SearchRevision.NEXT, 40)
+    commands = _turns(SearchRevision.PROGRESS_AWARE, 40)
     first = next(k for k, v in enumerate(commands) if v.linear < 0)
     turned = sum(abs(v.angular) * 0.1 for v in commands[1:first])
     assert SEARCH_TURN_RAD - 0.15 <= turned <= SEARCH_TURN_RAD + 0.15
@@ -96,7 +96,7 @@ def _to_and_fro(revision: SearchRevision, seconds: float) -> float | None:
 
 
 def test_turns_to_and_fro_without_moving_are_backed_off_within_seconds() -> None:
-    at = _to_and_fro(SearchRevision.NEXT, 5.0)
+    at = _to_and_fro(SearchRevision.PROGRESS_AWARE, 5.0)
     assert at is not None and at <= TO_AND_FRO_NS / 1e9
     assert _to_and_fro(SearchRevision.VIEW_AWARE, 5.0) is None  # waited for WEDGED_NS (10 s)
 

@@ -29,7 +29,7 @@ from replay.rounding import rounding_difference
 from replay.verify import ADDED_OUTPUTS
 from tests.recorders.bags.test_foxglove_layout import load_layout
 
-# Search revision 4: from revision NEXT on, the semantic node's start turn (4.7 s) comes before
+# Search revision 4: from revision PROGRESS_AWARE on, the semantic node's start turn (4.7 s) comes before
 # its first plan, and the first 4 s differ from the log recorded before the tree.
 CONFIG = EpisodeConfig(seed=4, max_time_s=3.0, strategy=Strategy.SEMANTIC,
                        camera=CameraConfig(width=64, height=48),
