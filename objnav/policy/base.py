@@ -121,6 +121,9 @@ LATEST_SEARCH = SearchRevision.PROGRESS_AWARE
 # 25.9 -> 16.9 s (semantic-frontier, seeds 0-3) and 27.1 -> 12.6 s (semantic); semantic's
 # keyboard seeds 0-2 84.7 -> 55.5 s, teddy bear 0-5 1055 -> 906 s in all; semantic-frontier on
 # tuning scenes (generated:3 from seed 4000) 11/12, SPL 0.543 -> 12/12, 0.600.
+# PROGRESS_AWARE, against VIEW_AWARE on the Table 2 protocol (apartment, trials 10, 160 episodes):
+# semantic SPL 0.464 -> 0.500 (40/40), semantic-frontier 0.555 -> 0.618 (40/40), semantic's time
+# over traversal's 0.67 -> 0.59 on average (keyboard 1.04 -> 0.73).
 DEFAULT_SEARCH = SearchRevision.PROGRESS_AWARE
 
 
