@@ -390,6 +390,18 @@ class BumpedGrid:
         return occupied
 
 
+def window_around(grid: PlanningGrid, x: float, y: float,
+                  half_m: float) -> tuple[int, int, int, int] | None:
+    """The grid's cells (rows r0:r1, columns c0:c1) within half_m of (x, y) along each axis,
+    clipped to the grid; None when none of it lies on the grid."""
+    rows, cols = grid.index(np.array([x - half_m, x + half_m]), np.array([y - half_m, y + half_m]))
+    r0, r1 = max(0, int(rows[0])), min(grid.cells, int(rows[1]) + 1)
+    c0, c1 = max(0, int(cols[0])), min(grid.cells, int(cols[1]) + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    return r0, r1, c0, c1
+
+
 def contact(grid: PlanningGrid, x: float, y: float, yaw: float,
             robot_radius_m: float) -> tuple[float, float] | None:
     """Where the robot at (x, y, yaw), blocked driving forward with what is ahead free, most
@@ -398,13 +410,11 @@ def contact(grid: PlanningGrid, x: float, y: float, yaw: float,
     has them next to its centre on the side it touches); None when there are none, or as many on
     either side (which side is not known)."""
     res = grid.resolution
-    rows, cols = grid.index(np.array([x - CONTACT_M, x + CONTACT_M]),
-                            np.array([y - CONTACT_M, y + CONTACT_M]))
-    r0, r1 = max(0, int(rows[0])), min(grid.cells, int(rows[1]) + 1)
-    c0, c1 = max(0, int(cols[0])), min(grid.cells, int(cols[1]) + 1)
-    if r0 >= r1 or c0 >= c1:
+    window = window_around(grid, x, y, CONTACT_M)
+    if window is None:
         return None
-    occupied = grid.occupied((r0, r1, c0, c1))
+    r0, r1, c0, c1 = window
+    occupied = grid.occupied(window)
     dx = np.broadcast_to(grid.origin + (np.arange(c0, c1) + 0.5) * res - x, occupied.shape)
     dy = np.broadcast_to((grid.origin + (np.arange(r0, r1) + 0.5) * res - y)[:, None],
                          occupied.shape)

@@ -25,7 +25,7 @@ from objnav.messages.convert import Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanningGrid
 from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig
 from objnav.policy.memory import ObjectMemory
-from objnav.policy.navigation import Navigator, TargetRule, wrap
+from objnav.policy.navigation import Navigator, TargetRule, window_around, wrap
 
 # Centre of the robot to the grown obstacle: below half the grown width of a door (0.27 m for
 # 0.9 m doors and a 0.18 m robot), so that in a doorway the jamb on the right stays the nearest.
@@ -119,13 +119,11 @@ def wall_field(grid: PlanningGrid, x: float, y: float, robot_radius_m: float,
     door does not take over from it — else the nearest obstacle of all. Distance is
     ``window_m`` where nothing is that close."""
     none = WallReading(window_m, 0.0, 0.0, None)
-    rows, cols = grid.index(np.array([x - window_m, x + window_m]),
-                            np.array([y - window_m, y + window_m]))
-    r0, r1 = max(0, int(rows[0])), min(grid.cells, int(rows[1]) + 1)
-    c0, c1 = max(0, int(cols[0])), min(grid.cells, int(cols[1]) + 1)
-    if r0 >= r1 or c0 >= c1:
+    window = window_around(grid, x, y, window_m)
+    if window is None:
         return none
-    occupied = grid.occupied((r0, r1, c0, c1))
+    r0, _, c0, _ = window
+    occupied = grid.occupied(window)
     if not occupied.any():
         return none
     res = grid.resolution
