@@ -14,10 +14,19 @@ with a column broadcast along the row (a zero inner stride) is slower than a bro
 followed by an XOR of two rows that both run contiguously (0.66 against 0.76 ns a pair and
 word here). Together 15 % less time on a sim episode's calls timed alone, 6 % within the
 episode; the same distances.
+
+Where numba is installed (the ``slam`` extra), ORB's 4-word descriptors go to a compiled kernel
+(``objnav.slam.hamming_kernel``) that finds the same two nearest, ties included, 3.7 times as
+fast on a sim episode's calls; numpy does the other widths, and all of them where numba is
+missing or ``OBJNAV_COMPILED_MATCHER=0`` is set. The results do not depend on which runs.
 """
 
 from __future__ import annotations
 
+import functools
+import os
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,9 +70,33 @@ def pack(descriptors: npt.NDArray[np.uint8]) -> Packed:
     return Packed(rows, np.ascontiguousarray(rows.T))
 
 
-def nearest_two(query: Packed, train: Packed) -> NearestTwo:
+Kernel = Callable[[npt.NDArray[np.uint64], npt.NDArray[np.uint64], npt.NDArray[np.int32],
+                   npt.NDArray[np.int32], npt.NDArray[np.intp]], None]
+
+
+@functools.cache
+def compiled_kernel() -> Kernel | None:
+    """The compiled 4-word kernel, compiled or read from numba's cache on the first call (the
+    visual odometry calls this when it is made, so that no frame waits for it); None without
+    numba or with OBJNAV_COMPILED_MATCHER=0."""
+    if os.environ.get("OBJNAV_COMPILED_MATCHER", "1") == "0":
+        return None
+    try:
+        from objnav.slam.hamming_kernel import nearest_two_4
+    except ImportError:
+        return None
+    except Exception as error:  # a numba that cannot compile here: numpy finds the same matches
+        warnings.warn(f"objnav: the compiled descriptor matcher is unavailable ({error}); "
+                      f"matching in numpy", RuntimeWarning, stacklevel=2)
+        return None
+    kernel: Kernel = nearest_two_4
+    return kernel
+
+
+def nearest_two(query: Packed, train: Packed, *, compiled: bool = True) -> NearestTwo:
     """The two nearest train descriptors of each query by Hamming distance; train needs at
-    least two descriptors, and as many bytes per descriptor as the query."""
+    least two descriptors, and as many bytes per descriptor as the query. ``compiled``: use
+    the compiled kernel where there is one (False: numpy; the same results)."""
     count, size = len(query), len(train)
     if size < 2:
         raise ValueError(f"nearest_two needs at least 2 train descriptors, got {size}")
@@ -73,6 +106,11 @@ def nearest_two(query: Packed, train: Packed) -> NearestTwo:
     first = np.empty(count, dtype=np.int32)
     second = np.empty(count, dtype=np.int32)
     nearest = np.empty(count, dtype=np.intp)
+    kernel = compiled_kernel() if compiled and train.columns.shape[0] == 4 else None
+    if kernel is not None:
+        kernel(np.ascontiguousarray(query.rows), np.ascontiguousarray(train.columns), first,
+               second, nearest)
+        return NearestTwo(first, second, nearest)
     block = min(_BLOCK, max(count, 1))
     words = train.columns.shape[0]
     # 8 bits hold the distances up to 4 words but 256 (ORB's 32 bytes); wider ones take 16.

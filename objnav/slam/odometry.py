@@ -43,7 +43,7 @@ from objnav.slam.geometry import (
     transform_points,
     yaw_of,
 )
-from objnav.slam.matching import Packed, nearest_two, pack
+from objnav.slam.matching import Packed, compiled_kernel, nearest_two, pack
 
 
 class TrackingStatus(Enum):
@@ -300,6 +300,7 @@ class RgbdOdometry:
         # The keyframes' camera centres in the map, row i the i-th of state.keyframes (rows past
         # their count are spare room, grown by doubling).
         self._centres = np.zeros((0, 3))
+        compiled_kernel()  # compiled (or read from numba's cache) now, not on the first frame
 
     @property
     def keyframes(self) -> tuple[Keyframe, ...]:

@@ -1,5 +1,6 @@
 """The matcher the visual odometry calls finds what BFMatcher.knnMatch(k=2) finds, ties included:
-OpenCV's batchDistance, and the numpy matcher (objnav.slam.matching) that replaced it."""
+OpenCV's batchDistance, and the numpy matcher (objnav.slam.matching) and the compiled kernel
+(objnav.slam.hamming_kernel) that replaced it; each comparison runs both."""
 
 from __future__ import annotations
 
@@ -7,7 +8,12 @@ import cv2
 import numpy as np
 import pytest
 
-from objnav.slam.matching import nearest_two, pack
+from objnav.slam.matching import compiled_kernel, nearest_two, pack
+
+
+def test_the_compiled_kernel_is_there_to_be_tested() -> None:
+    # The test environment has numba (the slam extra): the comparisons below cover the kernel.
+    assert compiled_kernel() is not None
 
 
 def test_batch_distance_finds_the_two_nearest_as_knn_match_does() -> None:
@@ -37,10 +43,11 @@ def _reference(query: np.ndarray, train: np.ndarray) -> tuple[np.ndarray, np.nda
 
 def _assert_same(query: np.ndarray, train: np.ndarray) -> None:
     first, second, nearest = _reference(query, train)
-    found = nearest_two(pack(query), pack(train))
-    np.testing.assert_array_equal(found.first, first)
-    np.testing.assert_array_equal(found.second, second)
-    np.testing.assert_array_equal(found.nearest, nearest)
+    for compiled in (False, True):
+        found = nearest_two(pack(query), pack(train), compiled=compiled)
+        np.testing.assert_array_equal(found.first, first)
+        np.testing.assert_array_equal(found.second, second)
+        np.testing.assert_array_equal(found.nearest, nearest)
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -64,10 +71,14 @@ def test_distances_of_256_and_0_and_identical_rows_are_exact() -> None:
     train = np.vstack([train, train[:2]])  # duplicates: equal minima at two indices
     _assert_same(query, train)
     opposite = np.vstack([np.zeros(32, np.uint8), np.full(32, 255, np.uint8)])
-    found = nearest_two(pack(opposite[:1]), pack(opposite[::-1]))
-    assert (found.first.tolist(), found.second.tolist(), found.nearest.tolist()) == ([0], [256], [1])
-    found = nearest_two(pack(opposite[1:]), pack(np.vstack([opposite[0], opposite[0]])))
-    assert (found.first.tolist(), found.second.tolist(), found.nearest.tolist()) == ([256], [256], [0])
+    for compiled in (False, True):
+        found = nearest_two(pack(opposite[:1]), pack(opposite[::-1]), compiled=compiled)
+        assert (found.first.tolist(), found.second.tolist(), found.nearest.tolist()) == (
+            [0], [256], [1])
+        found = nearest_two(pack(opposite[1:]), pack(np.vstack([opposite[0], opposite[0]])),
+                            compiled=compiled)
+        assert (found.first.tolist(), found.second.tolist(), found.nearest.tolist()) == (
+            [256], [256], [0])
     _assert_same(opposite[1:], np.vstack([opposite[0], opposite[0]]))
 
 
@@ -121,10 +132,23 @@ def test_the_matcher_finds_what_its_first_version_found_across_block_edges(seed:
         flips = np.packbits(rng.random((count, 256)) < rng.uniform(0.0, 0.08), axis=1)
         return alphabet[rng.integers(0, len(alphabet), count)] ^ flips
     query, train = draw(int(rng.integers(1000, 2500))), draw(int(rng.integers(2, 700)))
-    found = nearest_two(pack(query), pack(train))
     first, second, nearest = _first_numpy_matcher(query, train)
-    np.testing.assert_array_equal(found.first, first)
-    np.testing.assert_array_equal(found.second, second)
-    np.testing.assert_array_equal(found.nearest, nearest)
     reference = _reference(query, train)
-    np.testing.assert_array_equal(found.nearest, reference[2])
+    for compiled in (False, True):
+        found = nearest_two(pack(query), pack(train), compiled=compiled)
+        np.testing.assert_array_equal(found.first, first)
+        np.testing.assert_array_equal(found.second, second)
+        np.testing.assert_array_equal(found.nearest, nearest)
+        np.testing.assert_array_equal(found.nearest, reference[2])
+
+
+def test_the_compiled_matcher_can_be_turned_off(monkeypatch: pytest.MonkeyPatch) -> None:
+    compiled_kernel.cache_clear()
+    monkeypatch.setenv("OBJNAV_COMPILED_MATCHER", "0")
+    try:
+        assert compiled_kernel() is None
+        rng = np.random.default_rng(11)
+        _assert_same(rng.integers(0, 256, (50, 32), dtype=np.uint8),
+                     rng.integers(0, 256, (40, 32), dtype=np.uint8))
+    finally:
+        compiled_kernel.cache_clear()
