@@ -78,9 +78,18 @@ class SlamRevision(IntEnum):
     # fixes weigh about twice as much against the odometry (fix noise 0.08 m and 0.05 rad at
     # one inlier, not 0.15 and 0.1).
     DEPTH_REFINED = 1
+    # The refinement's depth residual weighs less where the depth changes fast across the
+    # keypoint (depth_spread_share 1: the 3x3 neighbourhood's spread added in quadrature to the
+    # sensor's noise). A wall followed at 0.3-0.5 m is seen at a grazing angle: its depth a
+    # pixel over differs by centimetres, the keypoint lies up to half a pixel from where its
+    # depth is read, and at the sensor's noise alone (1 mm there) those residuals outweighed the
+    # reprojection. Chained keyframe to keyframe, that turned a traversal's turns by up to 5
+    # degrees in 250 s (SLAM ATE up to 13.6 cm, worse than the wheel odometry's); replayed
+    # offline on 12 logged episodes, ATE RMSE mean 7.9 -> 3.3 cm, max 18.8 -> 5.9 cm.
+    DEPTH_SPREAD = 2
 
 
-LATEST_SLAM = SlamRevision.DEPTH_REFINED
+LATEST_SLAM = SlamRevision.DEPTH_SPREAD
 
 
 @dataclass(frozen=True)
@@ -146,6 +155,11 @@ class SlamConfig:
     # 0 iterations: LM on the RANSAC inliers only.
     refine_iterations: int = 0
     depth_noise_per_m2: float = 0.003
+    # The depth residual's noise also grows with how much the depth changes across the keypoint's
+    # 3x3 neighbourhood (this share of its spread, added in quadrature): on a wall seen at a
+    # grazing angle the reading a pixel away is centimetres off, and the keypoint lies within a
+    # pixel of where its depth is read. 0: the sensor's noise alone.
+    depth_spread_share: float = 0.0
     # With the motion model predicting (no wheel odometry), the refinement also holds the
     # camera's position to the predicted one, to within a * dt^2 / 2: how far an acceleration
     # a that the constant-velocity model does not know moves it in the dt since the last frame.
@@ -172,6 +186,8 @@ class SlamConfig:
             keyframe_min_inliers=0, min_inliers=15, local_map_keyframes=1, revisit_keyframes=0,
             ground_plane=False, camera_height_m=0.0, camera_pitch_rad=0.0, refine_iterations=5,
             motion_prior_acceleration_m_s2=1.25)
+        # depth_spread_share stays 0 here: on the TUM fr1_rpy frames 1 gave ATE 2.4 against
+        # 2.1 cm (a real sensor's depth is blurred at edges rather than exact and stepped).
         values.update(changes)
         return cls(**values)
 
@@ -182,6 +198,8 @@ class SlamConfig:
         if revision >= SlamRevision.DEPTH_REFINED:
             values.update(refine_iterations=5, keyframe_angle_rad=math.radians(10.0),
                           max_jump_m=0.2, max_jump_rad=0.2, fix_noise_m=0.08, fix_noise_rad=0.05)
+        if revision >= SlamRevision.DEPTH_SPREAD:
+            values.update(depth_spread_share=1.0)
         values.update(changes)
         return cls(**values)
 
@@ -198,6 +216,8 @@ class SlamConfig:
         if self.motion_prior_acceleration_m_s2 < 0:
             raise SlamError(f"slam.motion_prior_acceleration_m_s2 must be >= 0, got "
                             f"{self.motion_prior_acceleration_m_s2}")
+        if not (math.isfinite(self.depth_spread_share) and self.depth_spread_share >= 0):
+            raise SlamError(f"slam.depth_spread_share must be >= 0, got {self.depth_spread_share}")
         if self.refine_iterations < 0:
             raise SlamError(f"slam.refine_iterations must be >= 0, got {self.refine_iterations}")
         if not 5 <= self.patch_size <= 63:
@@ -473,14 +493,14 @@ class RgbdOdometry:
         camera_from_map[:3, :3] = np.asarray(cv2.Rodrigues(np.asarray(refined[0]))[0])
         camera_from_map[:3, 3] = np.asarray(refined[1]).reshape(3)
         if config.refine_iterations > 0:
-            depth, usable = self._keypoint_depths(
+            depth, usable, spread = self._keypoint_depths(
                 _positions(keypoints)[found.query],
                 depth_mm)
             octaves = np.fromiter((k.octave for k in keypoints), dtype=np.int64, count=len(keypoints))
             sigma = _OCTAVE_SIGMA[octaves[found.query] & 0xFF]
             camera_from_map, chosen = _refine(camera_from_map, object_points, image_points,
                                               np.where(usable, depth, np.nan), sigma, intrinsics,
-                                              error_px, config, position_prior)
+                                              error_px, config, position_prior, spread)
             inliers = len(chosen)
             if inliers < config.min_inliers:
                 return _Fix(matches, None, inliers, None)
@@ -627,7 +647,7 @@ class RgbdOdometry:
         if descriptors is None or not keypoints:
             return None
         pixels = _positions(keypoints)
-        depth, usable = self._keypoint_depths(pixels, depth_mm)
+        depth, usable, _ = self._keypoint_depths(pixels, depth_mm)
         index = self._state.keyframes[-1].index + 1 if self._state.keyframes else 0
         if not np.any(usable):
             return None
@@ -638,7 +658,8 @@ class RgbdOdometry:
                         np.ascontiguousarray(descriptors[usable]))
 
     def _keypoint_depths(self, pixels: npt.NDArray[np.float64], depth_mm: npt.NDArray[np.uint16]
-                         ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+                         ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_],
+                                    npt.NDArray[np.float64]]:
         """Depth at each keypoint, usable where its 3x3 neighbourhood agrees: corners often sit on
         depth edges, where the reading belongs to either side."""
         config = self.config
@@ -653,7 +674,7 @@ class RgbdOdometry:
         spread = patch_m.max(axis=1) - patch_m.min(axis=1)
         usable = ((patch.min(axis=1) > 0) & (centre >= config.min_depth_m)
                   & (centre <= config.max_depth_m) & (spread < 0.02 + 0.03 * centre))
-        return centre, usable
+        return centre, usable, spread
 
 
 @dataclass(frozen=True)
@@ -705,7 +726,8 @@ def _velocity(before: Matrix, after: Matrix, elapsed_ns: int
 def _refine(camera_from_map: Matrix, object_points: npt.NDArray[np.float64],
             image_points: npt.NDArray[np.float64], depth_m: npt.NDArray[np.float64],
             sigma_px: npt.NDArray[np.float64], intrinsics: Intrinsics, error_px: float,
-            config: SlamConfig, position_prior: tuple[Matrix, float] | None = None
+            config: SlamConfig, position_prior: tuple[Matrix, float] | None = None,
+            depth_spread_m: npt.NDArray[np.float64] | None = None
             ) -> tuple[Matrix, npt.NDArray[np.intp]]:
     """Gauss-Newton on SE(3) over the matches within ``error_px`` of the pose: reprojection
     (whitened by each keypoint's pyramid scale) and, where the frame measured depth at the
@@ -716,6 +738,8 @@ def _refine(camera_from_map: Matrix, object_points: npt.NDArray[np.float64],
     has_depth = np.isfinite(depth_m)
     depth_sigma = config.depth_noise_per_m2 * np.where(has_depth, depth_m, 1.0) ** 2
     depth_sigma = np.maximum(depth_sigma, 1e-3)
+    if config.depth_spread_share > 0 and depth_spread_m is not None:
+        depth_sigma = np.hypot(depth_sigma, config.depth_spread_share * depth_spread_m)
     fx, fy = intrinsics.fx, intrinsics.fy
     chosen = np.zeros(0, dtype=np.intp)
     for _ in range(2):

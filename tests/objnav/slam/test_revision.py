@@ -14,7 +14,7 @@ from tests.objnav.slam.test_odometry import render
 
 
 def test_new_recordings_run_the_latest_slam_and_old_logs_the_original() -> None:
-    assert EpisodeConfig().slam_revision is LATEST_SLAM is SlamRevision.DEPTH_REFINED
+    assert EpisodeConfig().slam_revision is LATEST_SLAM is SlamRevision.DEPTH_SPREAD
     values = json.loads(EpisodeConfig().to_json())
     assert values["slam_revision"] == int(LATEST_SLAM)
     del values["slam_revision"]
