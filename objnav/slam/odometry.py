@@ -187,7 +187,7 @@ class SlamConfig:
             ground_plane=False, camera_height_m=0.0, camera_pitch_rad=0.0, refine_iterations=5,
             motion_prior_acceleration_m_s2=1.25)
         # depth_spread_share stays 0 here: on the TUM fr1_rpy frames 1 gave ATE 2.4 against
-        # 2.1 cm (a real sensor's depth is blurred at edges rather than exact and stepped).
+        # 2.1 cm.
         values.update(changes)
         return cls(**values)
 
@@ -660,8 +660,9 @@ class RgbdOdometry:
     def _keypoint_depths(self, pixels: npt.NDArray[np.float64], depth_mm: npt.NDArray[np.uint16]
                          ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_],
                                     npt.NDArray[np.float64]]:
-        """Depth at each keypoint, usable where its 3x3 neighbourhood agrees: corners often sit on
-        depth edges, where the reading belongs to either side."""
+        """Depth at each keypoint, usable where its 3x3 neighbourhood agrees (corners often sit on
+        depth edges, where the reading belongs to either side), and that neighbourhood's spread
+        (m, for the refinement's depth noise)."""
         config = self.config
         rows, cols = depth_mm.shape
         u = np.clip(np.round(pixels[:, 0]).astype(np.intp), 1, cols - 2)
@@ -732,7 +733,9 @@ def _refine(camera_from_map: Matrix, object_points: npt.NDArray[np.float64],
     """Gauss-Newton on SE(3) over the matches within ``error_px`` of the pose: reprojection
     (whitened by each keypoint's pyramid scale) and, where the frame measured depth at the
     keypoint, the depth (whitened by the sensor's noise at that depth); Huber weights; with
-    ``position_prior`` (map_T_camera, m), the camera's position held to that pose's. Twice:
+    ``position_prior`` (map_T_camera, m), the camera's position held to that pose's; with
+    ``depth_spread_m`` (each keypoint's 3x3 depth spread) and ``depth_spread_share``, the depth's
+    noise grown by that share of the spread. Twice:
     the matches are chosen again from the first result. Returns the pose and the inliers."""
     pose = camera_from_map
     has_depth = np.isfinite(depth_m)
