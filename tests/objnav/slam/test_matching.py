@@ -41,13 +41,19 @@ def _reference(query: np.ndarray, train: np.ndarray) -> tuple[np.ndarray, np.nda
     return distance[:, 0], distance[:, 1], index[:, 0]
 
 
-def _assert_same(query: np.ndarray, train: np.ndarray) -> None:
-    first, second, nearest = _reference(query, train)
+def _assert_finds(query: np.ndarray, train: np.ndarray,
+                  expected: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """numpy and the compiled kernel both find ``expected`` (first, second, nearest)."""
+    first, second, nearest = expected
     for compiled in (False, True):
         found = nearest_two(pack(query), pack(train), compiled=compiled)
         np.testing.assert_array_equal(found.first, first)
         np.testing.assert_array_equal(found.second, second)
         np.testing.assert_array_equal(found.nearest, nearest)
+
+
+def _assert_same(query: np.ndarray, train: np.ndarray) -> None:
+    _assert_finds(query, train, _reference(query, train))
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -133,13 +139,8 @@ def test_the_matcher_finds_what_its_first_version_found_across_block_edges(seed:
         return alphabet[rng.integers(0, len(alphabet), count)] ^ flips
     query, train = draw(int(rng.integers(1000, 2500))), draw(int(rng.integers(2, 700)))
     first, second, nearest = _first_numpy_matcher(query, train)
-    reference = _reference(query, train)
-    for compiled in (False, True):
-        found = nearest_two(pack(query), pack(train), compiled=compiled)
-        np.testing.assert_array_equal(found.first, first)
-        np.testing.assert_array_equal(found.second, second)
-        np.testing.assert_array_equal(found.nearest, nearest)
-        np.testing.assert_array_equal(found.nearest, reference[2])
+    np.testing.assert_array_equal(nearest, _reference(query, train)[2])
+    _assert_finds(query, train, (first, second, nearest))
 
 
 def test_the_compiled_matcher_can_be_turned_off(monkeypatch: pytest.MonkeyPatch) -> None:
