@@ -18,6 +18,7 @@ import statistics
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -210,11 +211,34 @@ class NavBenchConfig:
             raise ReplayError(f"trials must be positive, got {self.trials}")
 
 
+class SkipReason(Enum):
+    """Why a (scene, target) pair has no episodes."""
+
+    ABSENT = "absent"  # the scene has no such thing
+    UNSEEN = "unseen"  # no cell the robot can reach sees it within the success radius
+
+
+@dataclass(frozen=True)
+class Skipped:
+    scene: str
+    target: str
+    reason: SkipReason
+
+    def line(self) -> str:
+        if self.reason is SkipReason.ABSENT:
+            return f"{self.scene}: no {self.target}, left out"
+        return (f"{self.scene}: no cell the robot can reach sees the {self.target} within the "
+                "success radius (only through a wall), left out")
+
+    def to_json(self) -> dict[str, str]:
+        return {"scene": self.scene, "target": self.target, "reason": self.reason.value}
+
+
 @dataclass
 class NavBenchResult:
     results: list[TrialResult]
-    # (scene, target) pairs left out because the scene has no such target.
-    skipped: list[tuple[str, str]] = field(default_factory=list)
+    # (scene, target) pairs left out: the scene has no such target, or none an episode reaches.
+    skipped: list[Skipped] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     resumed: int = 0  # episodes evaluated from the logs already there
 
@@ -294,6 +318,24 @@ def _targets_in(scene: BenchScene) -> set[str]:
         raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
+def _reachable(scene: BenchScene, config: NavBenchConfig, classes: set[str]) -> set[str]:
+    """The targets of ``config`` in ``scene`` that an episode can reach: some start pose is
+    leavable for a cell within the success radius that sees the target past the walls (the
+    shortest-path metric's goal), at the robot radius and success radius the common settings
+    give. A target seen only through a wall is left out, as an absent one is: its episodes
+    could only end in failure, with no shortest path for SPL."""
+    from objnav.world.reachability import free_space
+    from objnav.world.scene import load_scene, resolve_scene
+    from objnav.world.starts import target_footprints
+
+    loaded = load_scene(resolve_scene(scene.scene))
+    episode = trial_config(Trial(config.strategies[0], config.targets[0], 0, "", config.max_time_s,
+                                 scene.scene, scene.label, config.settings, ""))
+    space = free_space(loaded, episode.robot.radius_m)
+    return {t for t in config.targets if t in classes
+            and space.leavable(target_footprints(loaded, t), episode.success_radius_m).any()}
+
+
 def describe_settings(settings: Sequence[tuple[str, str]]) -> str:
     """The settings as --set gives them, ``k=v k=v``; empty when there are none."""
     return " ".join(f"{key}={value}" for key, value in settings)
@@ -370,15 +412,17 @@ def recorded(trial: Trial) -> TrialResult | None:
         return None
 
 
-def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[tuple[str, str]]]:
+def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[Skipped]]:
     """The episodes to run (scene, then strategy, target, trial), and the (scene, target) pairs
-    left out because the scene has no such target."""
+    left out because the scene has no such target or no episode can reach it."""
     jobs: list[Trial] = []
-    skipped: list[tuple[str, str]] = []
+    skipped: list[Skipped] = []
     for scene in config.scenes:
         ready = _materialise(scene, config.out_dir)
-        present = _targets_in(ready)
-        skipped += [(scene.label, t) for t in config.targets if t not in present]
+        classes = _targets_in(ready)
+        present = _reachable(ready, config, classes)
+        skipped += [Skipped(scene.label, t, SkipReason.UNSEEN if t in classes
+                            else SkipReason.ABSENT) for t in config.targets if t not in present]
         prefix = "" if len(config.scenes) == 1 else f"{scene.label}-"
         # The variants of one episode next to each other: the same seed, so the same start.
         jobs += [Trial(s, t, seed, str(folder / f"{prefix}{s}-{t.replace(' ', '_')}-{seed}.mcap"),

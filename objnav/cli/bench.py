@@ -273,8 +273,8 @@ def run_nav(args: argparse.Namespace) -> int:
     check_outputs([args.csv, args.parquet], overwrite=args.force)
     jobs, skipped = plan_trials(config)
     if not args.json:
-        for scene, target in skipped:
-            print(f"{scene}: no {target}, left out")
+        for left_out in skipped:
+            print(left_out.line())
     with tqdm(total=len(jobs), unit="episode", leave=False, disable=None) as bar:
         outcome = run_nav_bench(config, bar.update)
     if args.csv is not None:
@@ -284,7 +284,7 @@ def run_nav(args: argparse.Namespace) -> int:
     if args.json:
         document: dict[str, object] = {
             "rows": [r.row() for r in outcome.results],
-            "skipped": [{"scene": scene, "target": target} for scene, target in skipped],
+            "skipped": [left_out.to_json() for left_out in skipped],
             "resumed": outcome.resumed, "settings": [f"{k}={v}" for k, v in config.settings],
             "verdicts": all_verdicts(outcome.results, args.max_time),
             "csv": args.csv, "parquet": args.parquet, "figures": outcome.figures,

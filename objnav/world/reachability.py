@@ -14,6 +14,7 @@ from scipy import ndimage
 
 from objnav.world.geometry import Rect
 from objnav.world.scene import Scene
+from objnav.world.sightlines import viewing_cells
 
 RESOLUTION_M = 0.05
 # Room a path leaves on either side of the robot's footprint (m). More than half a cell: the
@@ -36,6 +37,7 @@ class FreeSpace:
     robot_radius: float = 0.0
     obstacles: tuple[Rect, ...] = ()
     inside: npt.NDArray[np.bool_] | None = field(default=None, repr=False)  # cells in a room
+    walls: npt.NDArray[np.bool_] | None = field(default=None, repr=False)  # cells under walls
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
         return (int((y - self.origin[1]) / self.resolution),
@@ -83,17 +85,25 @@ class FreeSpace:
         wide = self._inside() & (self.clearance >= self.robot_radius + clearance_m)
         regions, _ = ndimage.label(wide)
         return FreeSpace(self.origin, self.resolution, wide, regions.astype(np.int32),
-                         self.robot_radius, self.obstacles, self.inside)
+                         self.robot_radius, self.obstacles, self.inside, self.walls)
+
+    def viewing(self, rect: Rect, radius: float) -> npt.NDArray[np.bool_]:
+        """Free cells within ``radius`` of ``rect`` that see it past every wall: where an
+        episode for it ends (the shortest-path metric's goal)."""
+        return viewing_cells(self.origin, self.resolution, self.free, self.walls, rect, radius)
 
     def leavable(self, targets: list[Rect], success_radius: float) -> npt.NDArray[np.bool_]:
         """Free cells a robot can leave for a target: a path as wide as the robot plus
-        ``PATH_CLEARANCE_M`` on either side runs from within ``LEAVE_M`` of the cell to within
-        ``success_radius`` of a target, and the cell reaches it along cells whose centre keeps
-        the footprint clear by half a cell (so that it stays clear between two centres)."""
+        ``PATH_CLEARANCE_M`` on either side runs from within ``LEAVE_M`` of the cell to a cell
+        within ``success_radius`` of a target that sees it past every wall (a target seen only
+        through a wall cannot be reached), and the cell reaches it along cells whose centre
+        keeps the footprint clear by half a cell (so that it stays clear between two
+        centres)."""
         wide = self.passable()
         goal: set[int] = set()
         for rect in targets:
-            goal |= wide.regions_near(rect, success_radius)
+            goal |= set(np.unique(wide.regions[wide.viewing(rect, success_radius)]).tolist())
+        goal.discard(0)
         reach = np.isin(wide.regions, sorted(goal)) & wide.free
         room = self._inside() & (self.clearance >= self.robot_radius + self.resolution / 2)
         for _ in range(round(LEAVE_M / self.resolution)):
@@ -171,5 +181,6 @@ def free_space(scene: Scene, robot_radius_m: float, resolution: float = RESOLUTI
     distance = ndimage.distance_transform_edt(~occupied) * resolution
     free = inside & (distance >= robot_radius_m + resolution / 2)
     regions, _ = ndimage.label(free)
+    walls = rasterise([w.rect for w in scene.walls()], origin, shape, resolution)
     return FreeSpace(origin, resolution, free, regions.astype(np.int32), robot_radius_m,
-                     tuple(obstacles), inside)
+                     tuple(obstacles), inside, walls)

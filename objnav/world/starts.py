@@ -27,7 +27,8 @@ def target_footprints(scene: Scene, target: str) -> list[Rect]:
 def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator,
                  min_distance: float, success_radius: float) -> PlanarPose:
     """A random pose the robot can leave (``FreeSpace.leavable``: its footprint clear and a
-    path as wide as the robot plus clearance from there to the target), at least
+    path as wide as the robot plus clearance from there to a cell that sees the target within
+    ``success_radius``, where the shortest-path metric ends), at least
     ``min_distance`` from the target. The draw is the one made before starts had to be
     leavable, from every free cell connected to the target, and is made once more, among the
     leavable cells only, when that one is not leavable: so every start drawn before that was
@@ -46,8 +47,9 @@ def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator
     leavable = space.leavable(targets, success_radius)
     valid = [k for k, cell in enumerate(candidates) if leavable[cell]]
     if not valid:
-        raise EpisodeError("no start pose the robot can leave reaches the target from "
-                       f"{min_distance} m or more away")
+        raise EpisodeError("no start pose the robot can leave reaches a cell within "
+                           f"{success_radius} m of the target that sees it past the walls, "
+                           f"from {min_distance} m or more away")
     pick = int(rng.integers(len(candidates)))
     if not leavable[candidates[pick]]:
         pick = valid[int(rng.integers(len(valid)))]

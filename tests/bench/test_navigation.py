@@ -19,8 +19,11 @@ from bench.navigation import (
     BenchScene,
     NavBenchConfig,
     NavBenchResult,
+    Skipped,
+    SkipReason,
     parse_list,
     parse_scenes,
+    plan_trials,
     run_nav_bench,
     summary,
     table,
@@ -47,7 +50,7 @@ def bench(tmp_path_factory: pytest.TempPathFactory) -> tuple[NavBenchConfig, Nav
 def test_protocol_records_evaluates_and_tabulates(bench: tuple[NavBenchConfig, NavBenchResult]) -> None:
     config, outcome = bench
     results = outcome.results
-    assert outcome.skipped == [("box", "teddy bear")]
+    assert outcome.skipped == [Skipped("box", "teddy bear", SkipReason.ABSENT)]
     assert [(r.trial.strategy, r.trial.seed) for r in results] == [
         ("random", 0), ("random", 1), ("oracle", 0), ("oracle", 1)]
     assert all(Path(r.trial.log).exists() for r in results)
@@ -180,6 +183,22 @@ def test_generated_scenes_from_a_seed_never_the_training_seeds(tmp_path: Path,
     err = capsys.readouterr().err.strip()
     assert code == 1 and len(err.splitlines()) == 1 and "1000..1039" in err
     assert not any(tmp_path.iterdir())  # refused before anything was written
+
+
+def test_a_target_no_reachable_cell_sees_is_left_out(tmp_path: Path) -> None:
+    # generated-3006's teddy bear is seen only through a wall from within the success radius:
+    # its episodes could only fail, as they did in every strategy, the oracle's included.
+    config = NavBenchConfig(strategies=("oracle",), targets=("cup", "teddy bear"), trials=2,
+                            out_dir=tmp_path, workers=1, max_time_s=10.0,
+                            scenes=parse_scenes("generated:2", 3005))
+    jobs, skipped = plan_trials(config)
+    assert skipped == [Skipped("generated-3005", "cup", SkipReason.ABSENT),
+                       Skipped("generated-3006", "teddy bear", SkipReason.UNSEEN)]
+    assert sorted({(j.scene_label, j.target) for j in jobs}) == [
+        ("generated-3005", "teddy bear"), ("generated-3006", "cup")]
+    assert "sees the teddy bear" in skipped[1].line() and "wall" in skipped[1].line()
+    assert skipped[1].to_json() == {"scene": "generated-3006", "target": "teddy bear",
+                                    "reason": "unseen"}
 
 
 def test_ray_runs_the_same_episodes_as_the_process_pool(tmp_path: Path,

@@ -14,12 +14,14 @@ from objnav.episode import EpisodeConfig, Localisation
 from objnav.episode import episode_seeds as _seeds
 from objnav.policy import POLICIES, Strategy
 from objnav.world.camera import CameraConfig
+from objnav.world.errors import EpisodeError
 from objnav.world.geometry import clearance
 from objnav.world.reachability import free_space
 from objnav.world.scene import dump_scene, load_scene, resolve_scene
 from objnav.world.starts import sample_start, target_footprints
 from recorders.sim.episode import run_episode
 from recorders.sim.generator import generate_scene
+from recorders.sim.paths import shortest_path_length, wall_cells
 from tests.objnav.world.test_reachability import POCKET, in_pocket
 from tests.recorders.sim.scenes import write
 
@@ -61,6 +63,42 @@ def test_a_start_drawn_inside_furniture_is_drawn_again(tmp_path: Path) -> None:
     x, y, _ = draw(path, "keyboard", 1)
     assert clearance(scene.obstacles(), x, y) >= RADIUS
     assert (x, y) != (1.925, 0.825)
+
+
+def test_a_target_seen_only_through_a_wall_has_no_start(tmp_path: Path) -> None:
+    # generated-3006's teddy bear: free cells lie within the success radius of it, but all of
+    # them behind a wall. Starts were drawn for it, and every episode failed: the shortest-path
+    # metric (rightly) counts no such cell as a goal.
+    path = tmp_path / "g.toml"
+    path.write_text(dump_scene(generate_scene(3006)))
+    scene = load_scene(path)
+    space = free_space(scene, RADIUS)
+    bears = target_footprints(scene, "teddy bear")
+    assert any(space.regions_near(bear, 1.0) for bear in bears)
+    assert not any(space.viewing(bear, 1.0).any() for bear in bears)
+    assert not space.leavable(bears, 1.0).any()
+    with pytest.raises(EpisodeError, match="sees it past the walls"):
+        draw(path, "teddy bear", 0)
+
+
+def test_every_leavable_start_has_a_shortest_path(tmp_path: Path) -> None:
+    # The sampler and the SPL metric agree on where an episode can end.
+    # (generated-3006's teddy bear among them: before, its leavable cells had none.)
+    rng = np.random.default_rng(7)
+    checked = 0
+    for seed in (3000, 3003, 3006):
+        scene = generate_scene(seed)
+        space = free_space(scene, RADIUS)
+        walls = wall_cells(scene, space)
+        for target in ("cup", "keyboard", "teddy bear", "mouse"):
+            targets = target_footprints(scene, target)
+            rows, cols = np.nonzero(space.leavable(targets, 1.0))
+            for k in rng.choice(len(rows), size=min(5, len(rows)), replace=False):
+                x, y = space.centre(int(rows[k]), int(cols[k]))
+                assert math.isfinite(shortest_path_length(space, x, y, targets, 1.0, walls)), (
+                    seed, target, x, y)
+                checked += 1
+    assert checked == 55  # eleven of the twelve targets have leavable cells
 
 
 SCENES = (3000, 3001, 3002, 3004, 3006)  # generated apartments: two starts each
