@@ -607,19 +607,31 @@ def _settings_of(results: Sequence[TrialResult]) -> list[str]:
 
 
 def _errors(rows: Sequence[TrialResult], error: Callable[[TrialResult], float]) -> str:
-    """Mean and largest of the episodes' trajectory errors (m); — when no episode has one."""
+    """Mean, root mean square and largest of the episodes' trajectory errors (m); — when no
+    episode has one."""
     values = [error(r) for r in rows if math.isfinite(error(r))]
-    return f"{_mean(values):.3f} / {max(values):.3f}" if values else "—"
+    return f"{_mean(values):.3f} / {_rms(values):.3f} / {max(values):.3f}" if values else "—"
+
+
+def _rms(values: Sequence[float]) -> float:
+    """The root mean square of the episodes' ATE RMSE: the RMSE over all their poses, were
+    every episode as long."""
+    return math.sqrt(_mean([v * v for v in values]))
+
+
+# The SLAM's trajectory error the issue on driving by the map asks for, per strategy (m).
+SLAM_ATE_TARGET_M = 0.05
 
 
 def summary(results: Sequence[TrialResult]) -> str:
     """Per strategy over every target and scene: success, SPL, SoftSPL, mean path, the median
-    time from first sighting of the target to success, and the trajectory errors (ATE RMSE,
-    mean and largest over the episodes) of the SLAM pose and of the wheel odometry."""
+    time from first sighting of the target to success, and the trajectory errors (ATE RMSE:
+    mean, root mean square and largest over the episodes) of the SLAM pose and of the wheel
+    odometry."""
     lines = [f"settings: {text}" for text in _settings_of(results)]
     lines += ["| strategy | episodes | success | SPL | SoftSPL | mean distance (m) "
-              "| median sighting to success (s) | SLAM ATE (m) mean / max "
-              "| odometry ATE (m) mean / max |",
+              "| median sighting to success (s) | SLAM ATE (m) mean / RMS / max "
+              "| odometry ATE (m) mean / RMS / max |",
               "|---|---|---|---|---|---|---|---|---|"]
     for strategy in STRATEGIES:
         rows = [r for r in results if r.trial.strategy == strategy]
@@ -662,6 +674,16 @@ def verdicts(results: Sequence[TrialResult], max_time_s: float) -> list[str]:
     if random_all:
         rate = sum(r.success for r in random_all) / len(random_all)
         lines.append(f"random mostly fails: {'yes' if rate < 0.5 else 'no'} (success {rate:.2f})")
+    for strategy in STRATEGIES:
+        errors = [r.slam_ate_m for r in results
+                  if r.trial.strategy == strategy and math.isfinite(r.slam_ate_m)]
+        if errors:
+            rms, above = _rms(errors), [e for e in errors if e > SLAM_ATE_TARGET_M]
+            tail = (f"{len(above)} above it, the largest {max(above):.3f} m" if above
+                    else "none above it")
+            lines.append(f"SLAM ATE RMSE at most {SLAM_ATE_TARGET_M * 100:.0f} cm for {strategy}: "
+                         f"{'yes' if rms <= SLAM_ATE_TARGET_M else 'no'} ({rms:.3f} m over "
+                         f"{len(errors)} episodes; {tail})")
     return lines
 
 

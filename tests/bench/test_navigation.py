@@ -259,8 +259,13 @@ def test_settings_reach_every_episode_and_its_row(tmp_path: Path,
     assert all(0.0 < float(row["slam_ate_m"]) < 0.2 and float(row["odom_ate_m"]) > 0.0
                for row in rows)
     line = next(line for line in out.splitlines() if line.startswith("| oracle | 2 |"))
-    assert line.split(" | ")[7] == f"{statistics.mean(float(r['slam_ate_m']) for r in rows):.3f} / " \
-        f"{max(float(r['slam_ate_m']) for r in rows):.3f}"
+    errors = [float(r["slam_ate_m"]) for r in rows]
+    rms = math.sqrt(statistics.mean(e * e for e in errors))
+    assert line.split(" | ")[7] == (f"{statistics.mean(errors):.3f} / {rms:.3f} / "
+                                    f"{max(errors):.3f}")
+    verdict = next(line for line in out.splitlines() if line.startswith("SLAM ATE RMSE"))
+    assert verdict.startswith("SLAM ATE RMSE at most 5 cm for oracle: yes") and \
+        f"({rms:.3f} m over 2 episodes; none above it)" in verdict
 
 
 @pytest.mark.parametrize(("args", "message"), [

@@ -253,6 +253,21 @@ def test_the_verdicts_say_whether_the_first_variant_is_no_lower() -> None:
     json.dumps([c.to_json() for c in comparisons(synthetic())])  # JSON as it is
 
 
+def test_the_slam_verdict_is_the_rms_over_the_episodes_with_the_ones_above_named() -> None:
+    # Three episodes at 3 cm and one at 7 cm: RMS 4.36 cm, met, one above 5 cm.
+    rows = [result("semantic", "cup", seed, "", True, 0.5, slam=slam)
+            for seed, slam in enumerate((0.03, 0.03, 0.03, 0.07))]
+    assert verdicts(rows, 300.0)[-1] == ("SLAM ATE RMSE at most 5 cm for semantic: yes (0.044 m "
+                                         "over 4 episodes; 1 above it, the largest 0.070 m)")
+    rows.append(result("semantic", "cup", 4, "", True, 0.5, slam=0.12))
+    assert verdicts(rows, 300.0)[-1].startswith("SLAM ATE RMSE at most 5 cm for semantic: no "
+                                                "(0.066 m over 5 episodes; 2 above it")
+    assert "| 0.056 / 0.066 / 0.120 |" in summary(rows)
+    # Episodes without a SLAM pose (inf) count in neither.
+    rows.append(result("semantic", "cup", 5, "", True, 0.5))
+    assert "over 5 episodes" in verdicts(rows, 300.0)[-1]
+
+
 def test_the_report_has_a_table_per_variant_then_the_comparison() -> None:
     results = synthetic()
     on_map, on_odometry = results[0::2], results[1::2]
