@@ -109,7 +109,9 @@ class EpisodeConfig:
             robot = RobotConfig(**values.pop("robot"))
             oracle = OracleConfig(**values.pop("oracle"))
             # Logs from before the weights were settings scored with these defaults.
-            frontier = FrontierWeights(**values.pop("frontier", {}))
+            frontier_values = values.pop("frontier", {})
+            frontier_values.setdefault("object_room_weight", 0.0)  # added later, off before
+            frontier = FrontierWeights(**frontier_values)
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.
             localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))

@@ -88,6 +88,13 @@ class FrontierWeights:
     # target is in a room of that type (1 for the likeliest type).
     room_weight: float = 0.5
     min_relatedness: float = 0.15  # less related objects are not worth a detour
+    # A related object's worth scales by 1 - object_room_weight * (1 - how likely the target is
+    # in the room it stands in, told as for frontiers; 1 for the likeliest type): a book or a
+    # tv is related to a cup, but a detour to one in a bedroom (where the training apartments
+    # seldom put a cup) shows little. Swept on the tuning apartments (generated 4000-4002, two
+    # starts a target): SPL 0.604 at 0, 0.646 at 0.5, 0.654 at 1. Logs from before it scored
+    # with 0.
+    object_room_weight: float = 1.0
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it
@@ -128,10 +135,13 @@ class FrontierWeights:
                 continue
             # Scales and distances divide or bound: zero or less, NaN or inf make no search.
             positive = name not in ("frontier_base", "room_weight", "min_relatedness",
-                                    "turn_weight")
+                                    "turn_weight", "object_room_weight")
             if not math.isfinite(value) or value < 0 or (positive and value == 0):
                 raise PolicyError(f"frontier weight {name} must be a finite number "
                                   f"{'above' if positive else 'at least'} 0, got {value}")
+        if self.object_room_weight > 1:
+            raise PolicyError("frontier weight object_room_weight must be at most 1 (a share), "
+                              f"got {self.object_room_weight}")
 
 
 class _Kind(Enum):
@@ -277,8 +287,13 @@ class SemanticFrontierSearch:
             distance = travel.nearest_within(memory.x, memory.y, w.object_arrive_m)
             if not math.isfinite(distance):
                 continue
-            score = relatedness * math.exp(-(distance + self._turn_m(memory.x, memory.y))
-                                           / w.distance_scale_m)
+            worth = relatedness
+            if w.object_room_weight > 0:
+                room, room_value = self._room_of((memory.x, memory.y))
+                if room:
+                    worth *= 1.0 - w.object_room_weight * (1.0 - min(1.0, room_value))
+            score = worth * math.exp(-(distance + self._turn_m(memory.x, memory.y))
+                                     / w.distance_scale_m)
             goal = _Goal(_Kind.OBJECT, memory.x, memory.y, score, memory.class_name, memory,
                          travel=distance)
             scored.append((score, goal, Candidate(memory.class_name, relatedness, score, distance,

@@ -13,6 +13,7 @@ from objnav.mapping.grid import FREE, UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import Policy, PolicyConfig, Strategy, make_policy
 from objnav.policy.base import Action, SearchRevision
+from objnav.policy.errors import PolicyError
 from objnav.semantic.paper import load_model
 from tests.objnav.policy.observations import ahead, map_grid, observe, room
 
@@ -149,6 +150,42 @@ def test_the_room_type_near_a_frontier_counts() -> None:
     assert any("(kitchen?)" in cand.class_name for cand in kitchen.candidates)
 
 
+def test_a_related_object_counts_by_how_likely_the_target_is_in_its_room() -> None:
+    from objnav.policy.frontier import FrontierWeights
+    from objnav.semantic.model import SemanticModel
+
+    # A book is as related to the cup in the bedroom (by the bed, the nearer one) as in the
+    # kitchen (by the oven); the room table says cups are in kitchens, never in bedrooms.
+    classes = ("bed", "book", "cup", "oven")
+    related = np.zeros((4, 4))
+    related[1, 2] = related[2, 1] = 1.0
+    model = SemanticModel("rooms", classes, related, rooms={
+        "bedroom": {"bed": 0.9, "book": 0.5}, "kitchen": {"oven": 0.9, "book": 0.5, "cup": 0.4}})
+    grid = map_grid(open_room(), -1.0, 0.0)
+    seen = [("book", 4, (1.0, 1.0)), ("bed", 5, (1.0, 2.2)),
+            ("book", 6, (5.2, 1.0)), ("oven", 7, (5.2, 2.2))]
+
+    def first_choice(weight: float) -> c.Decision:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="cup", model=model, frontier_weights=FrontierWeights(object_room_weight=weight)),
+            np.random.default_rng(0))
+        actions, _ = look_round(policy, 2.0, 1.5, grid=grid, seen=seen)
+        decision = actions[-1].decision
+        assert decision is not None and decision.goal is not None
+        return decision
+
+    plain = first_choice(0.0)  # the room plays no part: the nearer book
+    assert plain.chosen_class == "book" and plain.goal is not None
+    assert plain.goal.position[0] < 2.0
+    roomed = first_choice(1.0)  # the default: the bedroom's book is worth nothing
+    assert roomed.goal is not None and roomed.goal.position[0] > 3.0
+    books = {round(cand.position[0], 1): cand.score for cand in roomed.candidates
+             if cand.class_name == "book"}
+    assert books[5.2] > 0.3 and books[1.0] < books[5.2] / 10
+    with pytest.raises(PolicyError, match="object_room_weight must be at most 1"):
+        FrontierWeights(object_room_weight=1.5)
+
+
 def test_the_last_resort_is_the_nearest_frontier_not_a_random_move() -> None:
     # A closed room but for a gap 0.2 m wide in its west wall onto unknown space: a frontier
     # too small to be a candidate (and too narrow to plan through).
@@ -280,10 +317,17 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     assert EpisodeConfig.from_json(config.to_json()) == config
     policy = episode_brain(config, {1: "cup"}, model_bytes(config)).policy
     assert isinstance(policy, SemanticFrontierSearch) and policy.weights.room_weight == 1.5
-    # A log recorded before the weights were settings scored with today's defaults.
+    # A log recorded before the weights were settings scored with the defaults of then, the
+    # objects' room weight not yet there (0); one recorded before that weight, likewise.
     values = json.loads(config.to_json())
     del values["frontier"]
-    assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights()
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
+        object_room_weight=0.0)
+    values = json.loads(config.to_json())
+    del values["frontier"]["object_room_weight"]
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
+        room_weight=1.5, object_room_weight=0.0)
+    assert FrontierWeights().object_room_weight == 1.0  # new recordings
     with pytest.raises(PolicyError, match="distance_scale_m"):
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
