@@ -173,7 +173,8 @@ def ground_truth(config: EpisodeConfig, scene: Scene) -> GroundTruth:
     space = free_space(scene, config.robot.radius_m)
     targets = target_footprints(scene, config.target)
     start = sample_start(space, targets, np.random.default_rng(episode_seeds(config.seed)[0]),
-                         config.min_start_distance_m, config.success_radius_m)
+                         config.min_start_distance_m, config.success_radius_m,
+                         f"{scene.source or scene.name}: {config.target}: ")
     return GroundTruth(start=(start.x, start.y, start.yaw), free=space.free, origin=space.origin,
                        resolution=space.resolution,
                        targets=tuple((r.cx, r.cy, r.sx, r.sy, r.yaw) for r in targets),

@@ -25,14 +25,15 @@ def target_footprints(scene: Scene, target: str) -> list[Rect]:
 
 
 def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator,
-                 min_distance: float, success_radius: float) -> PlanarPose:
+                 min_distance: float, success_radius: float, where: str = "") -> PlanarPose:
     """A random pose the robot can leave (``FreeSpace.leavable``: its footprint clear and a
     path as wide as the robot plus clearance from there to a cell that sees the target within
     ``success_radius``, where the shortest-path metric ends), at least
     ``min_distance`` from the target. The draw is the one made before starts had to be
     leavable, from every free cell connected to the target, and is made once more, among the
     leavable cells only, when that one is not leavable: so every start drawn before that was
-    leavable stays the same, and each leavable cell is still as likely as any other."""
+    leavable stays the same, and each leavable cell is still as likely as any other. ``where``
+    leads the error's message (the scene file and the target)."""
     goal_regions: set[int] = set()
     for rect in targets:
         goal_regions |= space.regions_near(rect, success_radius)
@@ -47,7 +48,7 @@ def sample_start(space: FreeSpace, targets: list[Rect], rng: np.random.Generator
     leavable = space.leavable(targets, success_radius)
     valid = [k for k, cell in enumerate(candidates) if leavable[cell]]
     if not valid:
-        raise EpisodeError("no start pose the robot can leave reaches a cell within "
+        raise EpisodeError(f"{where}no start pose the robot can leave reaches a cell within "
                            f"{success_radius} m of the target that sees it past the walls, "
                            f"from {min_distance} m or more away")
     pick = int(rng.integers(len(candidates)))

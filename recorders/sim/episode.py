@@ -146,7 +146,8 @@ def run_episode(config: EpisodeConfig, writer: LogWriter | None = None,
                                       for s in episode_seeds(config.seed)[:3])
     space = free_space(scene, config.robot.radius_m)
     start = sample_start(space, targets, start_rng, config.min_start_distance_m,
-                         config.success_radius_m)
+                         config.success_radius_m,
+                         f"{scene.source or scene.name}: {config.target}: ")
     # pybullet (the sim extra) only where the simulator runs: replays rebuild brains from here.
     from recorders.sim.world import SimWorld
 

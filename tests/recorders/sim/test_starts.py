@@ -79,6 +79,9 @@ def test_a_target_seen_only_through_a_wall_has_no_start(tmp_path: Path) -> None:
     assert not space.leavable(bears, 1.0).any()
     with pytest.raises(EpisodeError, match="sees it past the walls"):
         draw(path, "teddy bear", 0)
+    # An episode says so before the simulator starts, naming the scene file and the target.
+    with pytest.raises(EpisodeError, match=r"g\.toml: teddy bear: no start pose"):
+        run_episode(EpisodeConfig(scene=str(path), target="teddy bear"))
 
 
 def test_every_leavable_start_has_a_shortest_path(tmp_path: Path) -> None:
