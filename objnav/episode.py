@@ -110,7 +110,8 @@ class EpisodeConfig:
             oracle = OracleConfig(**values.pop("oracle"))
             # Logs from before the weights were settings scored with these defaults.
             frontier_values = values.pop("frontier", {})
-            frontier_values.setdefault("object_room_weight", 0.0)  # added later, off before
+            # Logs from before the objects' room weight scored without it, whatever the default.
+            frontier_values.setdefault("object_room_weight", 0.0)
             frontier = FrontierWeights(**frontier_values)
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.

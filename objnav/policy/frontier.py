@@ -91,10 +91,11 @@ class FrontierWeights:
     # A related object's worth scales by 1 - object_room_weight * (1 - how likely the target is
     # in the room it stands in, told as for frontiers; 1 for the likeliest type): a book or a
     # tv is related to a cup, but a detour to one in a bedroom (where the training apartments
-    # seldom put a cup) shows little. Swept on the tuning apartments (generated 4000-4002, two
-    # starts a target): SPL 0.604 at 0, 0.646 at 0.5, 0.654 at 1. Logs from before it scored
-    # with 0.
-    object_room_weight: float = 1.0
+    # seldom put a cup) shows little. Off: on the tuning apartments (generated 4000-4002, two
+    # starts a target) SPL went 0.604 -> 0.654 at 1 and in the apartment 0.612 -> 0.621, but on
+    # the evaluation apartments (generated 3000-3007) 0.664 -> 0.632, the mouse's searches
+    # longest (113 -> 131 s).
+    object_room_weight: float = 0.0
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it

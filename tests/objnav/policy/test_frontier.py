@@ -177,7 +177,7 @@ def test_a_related_object_counts_by_how_likely_the_target_is_in_its_room() -> No
     plain = first_choice(0.0)  # the room plays no part: the nearer book
     assert plain.chosen_class == "book" and plain.goal is not None
     assert plain.goal.position[0] < 2.0
-    roomed = first_choice(1.0)  # the default: the bedroom's book is worth nothing
+    roomed = first_choice(1.0)  # the bedroom's book is worth next to nothing
     assert roomed.goal is not None and roomed.goal.position[0] > 3.0
     books = {round(cand.position[0], 1): cand.score for cand in roomed.candidates
              if cand.class_name == "book"}
@@ -327,7 +327,7 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     del values["frontier"]["object_room_weight"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
         room_weight=1.5, object_room_weight=0.0)
-    assert FrontierWeights().object_room_weight == 1.0  # new recordings
+    assert FrontierWeights().object_room_weight == 0.0  # a setting, off by default
     with pytest.raises(PolicyError, match="distance_scale_m"):
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
