@@ -431,7 +431,8 @@ def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[Skipped]]:
                  for seed in range(config.trials)
                  for name, folder, settings in _variant_runs(config)]
     if not jobs:
-        raise ReplayError(f"no scene has any of the targets {', '.join(config.targets)}")
+        raise ReplayError(f"no scene has any of the targets {', '.join(config.targets)} where "
+                          "the robot can reach a cell that sees it")
     return jobs, skipped
 
 

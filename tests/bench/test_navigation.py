@@ -199,6 +199,9 @@ def test_a_target_no_reachable_cell_sees_is_left_out(tmp_path: Path) -> None:
     assert "sees the teddy bear" in skipped[1].line() and "wall" in skipped[1].line()
     assert skipped[1].to_json() == {"scene": "generated-3006", "target": "teddy bear",
                                     "reason": "unseen"}
+    with pytest.raises(ReplayError, match="no scene has any of the targets teddy bear where"):
+        plan_trials(dataclasses.replace(config, targets=("teddy bear",),
+                                        scenes=parse_scenes("generated:1", 3006)))
 
 
 def test_ray_runs_the_same_episodes_as_the_process_pool(tmp_path: Path,
