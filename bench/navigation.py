@@ -55,6 +55,8 @@ MAX_GENERATED_SCENES = 1000
 DEFAULT_MODEL = "default"
 # Trajectory points kept per episode for the pictures (every n-th control step).
 TRAJECTORY_STRIDE = 5
+# The SLAM pose's trajectory error each strategy is held to (RMS over its episodes, m).
+SLAM_ATE_TARGET_M = 0.05
 
 ROW_COLUMNS = ("scene", "strategy", "target", "trial", "seed", "success", "time_s", "distance_m",
                "shortest_m", "spl", "soft_spl", "distance_to_goal_m", "cause", "target_seen",
@@ -308,27 +310,26 @@ def _materialise(scene: BenchScene, out_dir: Path) -> BenchScene:
     return BenchScene(scene.label, str(path))
 
 
-def _targets_in(scene: BenchScene) -> set[str]:
+def _load(scene: BenchScene) -> Scene:
     from objnav.world.errors import EpisodeError, SceneError
     from objnav.world.scene import load_scene, resolve_scene
 
     try:
-        return {cls for _, cls in load_scene(resolve_scene(scene.scene)).detectables()}
+        return load_scene(resolve_scene(scene.scene))
     except (SceneError, EpisodeError) as err:
         raise ReplayError(f"--scenes {scene.scene}: {err}") from None
 
 
-def _reachable(scene: BenchScene, config: NavBenchConfig, classes: set[str]) -> set[str]:
-    """The targets of ``config`` in ``scene`` that an episode can reach: some start pose is
+def _reachable(scene: BenchScene, loaded: Scene, classes: set[str],
+               config: NavBenchConfig) -> set[str]:
+    """The targets of ``config`` among ``loaded``'s ``classes`` that an episode can reach: some start pose is
     leavable for a cell within the success radius that sees the target past the walls (the
     shortest-path metric's goal), at the robot radius and success radius the common settings
     give. A target seen only through a wall is left out, as an absent one is: its episodes
     could only end in failure, with no shortest path for SPL."""
     from objnav.world.reachability import free_space
-    from objnav.world.scene import load_scene, resolve_scene
     from objnav.world.starts import target_footprints
 
-    loaded = load_scene(resolve_scene(scene.scene))
     episode = trial_config(Trial(config.strategies[0], config.targets[0], 0, "", config.max_time_s,
                                  scene.scene, scene.label, config.settings, ""))
     space = free_space(loaded, episode.robot.radius_m)
@@ -419,8 +420,9 @@ def plan_trials(config: NavBenchConfig) -> tuple[list[Trial], list[Skipped]]:
     skipped: list[Skipped] = []
     for scene in config.scenes:
         ready = _materialise(scene, config.out_dir)
-        classes = _targets_in(ready)
-        present = _reachable(ready, config, classes)
+        loaded = _load(ready)
+        classes = {cls for _, cls in loaded.detectables()}
+        present = _reachable(ready, loaded, classes, config)
         skipped += [Skipped(scene.label, t, SkipReason.UNSEEN if t in classes
                             else SkipReason.ABSENT) for t in config.targets if t not in present]
         prefix = "" if len(config.scenes) == 1 else f"{scene.label}-"
@@ -619,9 +621,6 @@ def _rms(values: Sequence[float]) -> float:
     every episode as long."""
     return math.sqrt(_mean([v * v for v in values]))
 
-
-# The SLAM's trajectory error the issue on driving by the map asks for, per strategy (m).
-SLAM_ATE_TARGET_M = 0.05
 
 
 def summary(results: Sequence[TrialResult]) -> str:
