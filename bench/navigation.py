@@ -22,6 +22,7 @@ from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from bench.paired import paired_differences, paired_table
 from objnav.messages import Topic
 from objnav.policy import Strategy
 from replay.batch import BatchEngine
@@ -822,7 +823,8 @@ def all_verdicts(results: Sequence[TrialResult], max_time_s: float) -> list[str]
         return verdicts(results, max_time_s)
     lines = [f"{name}: {line}" for name in names
              for line in verdicts([r for r in results if r.trial.variant == name], max_time_s)]
-    return lines + variant_verdicts(results)
+    return (lines + variant_verdicts(results)
+            + [d.line() for d in paired_differences(results)])
 
 
 def report(results: Sequence[TrialResult], max_time_s: float) -> str:
@@ -837,6 +839,9 @@ def report(results: Sequence[TrialResult], max_time_s: float) -> str:
             rows = [r for r in results if r.trial.variant == name]
             parts += [f"## {name}", table(rows, max_time_s), summary(rows)]
         parts += [f"## {' against '.join(names)}, from the same starts", side_by_side(results)]
+        differences = paired_differences(results)
+        if differences:
+            parts.append(paired_table(differences))
     # Blocks apart by a blank line, the verdicts' lines after the last one (as printed
     # before variants came: a blank line even when there are no verdicts).
     return "\n\n".join(parts) + "\n\n" + "".join(f"{line}\n" for line in

@@ -112,6 +112,7 @@ class EpisodeConfig:
             frontier_values = values.pop("frontier", {})
             # Logs from before the objects' room weight scored without it, whatever the default.
             frontier_values.setdefault("object_room_weight", 0.0)
+            frontier_values.setdefault("looked_from_m", 0.0)
             frontier = FrontierWeights(**frontier_values)
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.

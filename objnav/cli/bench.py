@@ -260,6 +260,7 @@ def run_nav(args: argparse.Namespace) -> int:
         write_csv,
         write_parquet,
     )
+    from bench.paired import paired_differences
     from objnav.outputs import check_outputs
 
     config = NavBenchConfig(
@@ -293,6 +294,7 @@ def run_nav(args: argparse.Namespace) -> int:
             document["variants"] = [{"name": v.name, "settings": describe_settings(v.settings)}
                                     for v in config.variants]
             document["comparison"] = [c.to_json() for c in comparisons(outcome.results)]
+            document["paired"] = [d.to_json() for d in paired_differences(outcome.results)]
         fmt.print_json(document)
         return 0
     if outcome.resumed:

@@ -96,6 +96,13 @@ class FrontierWeights:
     # the evaluation apartments (generated 3000-3007) 0.664 -> 0.632, the mouse's searches
     # longest (113 -> 131 s).
     object_room_weight: float = 0.0
+    # A related object detected from within this distance (m) counts as looked at: a target
+    # beside it would have been in view too (0: off, only objects reached or beside one
+    # reached count). Off: on the tuning apartments (generated 4000-4002, three starts a
+    # target) SPL went 0.637 -> 0.688 at 2 m, but in the apartment 0.612 -> 0.612 and on the
+    # evaluation apartments 0.664 -> 0.641: the detours it cuts are what showed the doorway
+    # to the room the target was in (the apartment's mouse from the bedroom, 54.9 -> 132.9 s).
+    looked_from_m: float = 0.0
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it
@@ -136,7 +143,7 @@ class FrontierWeights:
                 continue
             # Scales and distances divide or bound: zero or less, NaN or inf make no search.
             positive = name not in ("frontier_base", "room_weight", "min_relatedness",
-                                    "turn_weight", "object_room_weight")
+                                    "turn_weight", "object_room_weight", "looked_from_m")
             if not math.isfinite(value) or value < 0 or (positive and value == 0):
                 raise PolicyError(f"frontier weight {name} must be a finite number "
                                   f"{'above' if positive else 'at least'} 0, got {value}")
@@ -283,7 +290,7 @@ class SemanticFrontierSearch:
             scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
                                                    related))
         for memory, relatedness in related:
-            if memory.visited:
+            if memory.visited or memory.nearest_seen_m <= w.looked_from_m:
                 continue
             distance = travel.nearest_within(memory.x, memory.y, w.object_arrive_m)
             if not math.isfinite(distance):

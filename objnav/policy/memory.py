@@ -20,6 +20,8 @@ class Remembered:
     x: float
     y: float
     visited: bool = False
+    # The robot's distance from it at its nearest detection so far (m).
+    nearest_seen_m: float = math.inf
 
 
 class ObjectMemory:
@@ -27,6 +29,7 @@ class ObjectMemory:
         self.objects: list[Remembered] = []
 
     def remember(self, observation: Observation) -> None:
+        rx, ry = observation.odom.pose.position[:2]
         for detection, where in zip(observation.detections, observation.positions, strict=False):
             if where is None:
                 continue
@@ -35,9 +38,12 @@ class ObjectMemory:
                 (instance >= 0 and m.instance_id == instance)
                 or math.hypot(m.x - where[0], m.y - where[1]) < SAME_OBJECT_M)), None)
             if known is None:
-                self.objects.append(Remembered(detection.class_name, instance, *where))
+                known = Remembered(detection.class_name, instance, *where)
+                self.objects.append(known)
             else:  # running average: estimates from nearer views refine it
                 known.x, known.y = (known.x + where[0]) / 2, (known.y + where[1]) / 2
+            known.nearest_seen_m = min(known.nearest_seen_m,
+                                       math.hypot(where[0] - rx, where[1] - ry))
 
     def nearest(self, class_name: str, x: float, y: float) -> Remembered | None:
         """The remembered object of ``class_name`` nearest to (x, y)."""

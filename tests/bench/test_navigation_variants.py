@@ -33,6 +33,7 @@ from bench.navigation import (
     variant_verdicts,
     verdicts,
 )
+from bench.paired import paired_differences, paired_table
 from objnav.cli.main import build_parser, main
 from replay.errors import ReplayError
 from tests.objnav.cli.test_cli import assert_one_line_error, run
@@ -188,7 +189,10 @@ def test_variants_reach_their_episodes_from_the_same_start(
     assert oracle["strategy"] == "oracle"
     assert [v["variant"] for v in oracle["variants"]] == ["map", "odometry", "noisy"]
     assert [a["variant"] for a in oracle["against"]] == ["odometry", "noisy"]
-    assert document["verdicts"][-2].startswith("map no lower than odometry")
+    assert document["verdicts"][-4].startswith("map no lower than odometry")
+    assert [(d["first"], d["other"], d["pairs"]) for d in document["paired"]] == [
+        ("map", "odometry", 1), ("map", "noisy", 1)]
+    assert document["verdicts"][-2].startswith("odometry against map for oracle, paired over 1 episode:")
 
 
 def test_resume_goes_on_per_variant(tmp_path: Path) -> None:
@@ -239,7 +243,8 @@ def test_the_verdicts_say_whether_the_first_variant_is_no_lower() -> None:
     lines = all_verdicts(synthetic(), 300.0)
     assert lines[0] == "map: semantic succeeds in every trial for cup: yes (2/2)"
     assert "odometry: semantic succeeds in every trial for cup: no (1/2)" in lines
-    assert lines[-2:] == variant_verdicts(synthetic())
+    assert lines[-4:-2] == variant_verdicts(synthetic())
+    assert lines[-2:] == [d.line() for d in paired_differences(synthetic())]
     semantic, oracle = comparisons(synthetic())
     assert semantic.to_json()["against"] == [{"variant": "odometry", "no_lower": True,
                                               "success_drop": 1}]
@@ -275,6 +280,7 @@ def test_the_report_has_a_table_per_variant_then_the_comparison() -> None:
         f"## map\n\n{table(on_map, 300.0)}\n\n{summary(on_map)}\n\n"
         f"## odometry\n\n{table(on_odometry, 300.0)}\n\n{summary(on_odometry)}\n\n"
         f"## map against odometry, from the same starts\n\n{side_by_side(results)}\n\n"
+        f"{paired_table(paired_differences(results))}\n\n"
         + "".join(f"{line}\n" for line in all_verdicts(results, 300.0)))
     assert "| semantic | cup | 2 | 50.5 | 10.00 | 1.0 |" in table(on_map, 300.0)
     assert "| semantic | cup | 2 | 175.0* |" in table(on_odometry, 300.0)  # a failure at the limit

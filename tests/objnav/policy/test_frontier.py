@@ -186,6 +186,32 @@ def test_a_related_object_counts_by_how_likely_the_target_is_in_its_room() -> No
         FrontierWeights(object_room_weight=1.5)
 
 
+def test_a_related_object_seen_from_near_counts_as_looked_at() -> None:
+    from objnav.policy.frontier import FrontierWeights
+
+    # Two books in a closed room: one 1.5 m from where the robot looks round, one 3.5 m.
+    grid = map_grid(room(6.0, 4.0), -1.0, -2.0)
+    seen = [("book", 2, (1.5, 0.0)), ("book", 3, (3.5, 1.0))]
+
+    def books(looked_from_m: float) -> dict[int, float]:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="cup", model=load_model("paper-office"),
+            frontier_weights=FrontierWeights(looked_from_m=looked_from_m)),
+            np.random.default_rng(0))
+        actions, _ = look_round(policy, 0.0, 0.0, grid=grid, seen=seen)
+        decision = actions[-1].decision
+        assert decision is not None
+        return {cand.instance_id: cand.score for cand in decision.candidates
+                if cand.class_name == "book"}
+
+    assert set(books(0.0)) == {2, 3}  # off: every related object not reached is a goal
+    assert set(books(2.0)) == {3}  # the near one was in view from 1.5 m: nothing new beside it
+    assert books(2.0)[3] == books(0.0)[3]
+    assert books(4.0) == {}
+    with pytest.raises(PolicyError, match="looked_from_m"):
+        FrontierWeights(looked_from_m=-1.0)
+
+
 def test_the_last_resort_is_the_nearest_frontier_not_a_random_move() -> None:
     # A closed room but for a gap 0.2 m wide in its west wall onto unknown space: a frontier
     # too small to be a candidate (and too narrow to plan through).
@@ -328,6 +354,9 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
         room_weight=1.5, object_room_weight=0.0)
     assert FrontierWeights().object_room_weight == 0.0  # a setting, off by default
+    values = json.loads(config.to_json())
+    del values["frontier"]["looked_from_m"]
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier.looked_from_m == 0.0
     with pytest.raises(PolicyError, match="distance_scale_m"):
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
