@@ -17,8 +17,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from scipy import stats
-
 if TYPE_CHECKING:
     from bench.navigation import TrialResult
 
@@ -39,6 +37,8 @@ class Interval:
 
     @classmethod
     def of(cls, differences: Sequence[float]) -> Interval:
+        from scipy import stats  # not at import: every episode worker imports bench.navigation
+
         mean = statistics.fmean(differences)
         if len(differences) < 2:
             return cls(mean, math.nan, math.nan)
