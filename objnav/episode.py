@@ -113,6 +113,7 @@ class EpisodeConfig:
             # Logs from before the objects' room weight scored without it, whatever the default.
             frontier_values.setdefault("object_room_weight", 0.0)
             frontier_values.setdefault("looked_from_m", 0.0)
+            frontier_values.setdefault("unseen_room_prior", False)
             frontier = FrontierWeights(**frontier_values)
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.

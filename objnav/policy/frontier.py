@@ -51,6 +51,7 @@ from objnav.policy.navigation import (
 )
 from objnav.policy.random_move import RandomMoves, RandomMoveWeights
 from objnav.policy.random_search import RandomSearch
+from objnav.world.scene import RoomType
 
 EVALUATE_NS = 1_000_000_000
 STUCK_NS = 6_000_000_000
@@ -103,6 +104,12 @@ class FrontierWeights:
     # evaluation apartments 0.664 -> 0.641: the detours it cuts are what showed the doorway
     # to the room the target was in (the apartment's mouse from the bedroom, 54.9 -> 132.9 s).
     looked_from_m: float = 0.0
+    # A frontier with no object seen near it opens on a room of unknown type: with this on, its
+    # room term is the target's likelihood averaged over the room types (what an unseen room
+    # promises), not 0, so that a frontier of a room told to be of the wrong type (a kitchen,
+    # for a keyboard) is worth less than one of a room not yet told; a corridor, which leads
+    # to rooms not yet told, promises at least as much.
+    unseen_room_prior: bool = False
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it
@@ -240,6 +247,13 @@ class SemanticFrontierSearch:
         self._rooms = rooms if likeliest > 0 else {}
         self._target_in_room = {place: shares.get(config.target, 0.0) / likeliest
                                 for place, shares in self._rooms.items()} if likeliest > 0 else {}
+        # What a room not yet told promises: the target's likelihood averaged over the types.
+        self._unseen_room = (sum(self._target_in_room.values()) / len(self._target_in_room)
+                             if self._target_in_room else 0.0)
+        if self.weights.unseen_room_prior and RoomType.CORRIDOR.value in self._target_in_room:
+            # A corridor leads to rooms not yet told: a frontier in one promises what they do.
+            corridor = self._target_in_room[RoomType.CORRIDOR.value]
+            self._target_in_room[RoomType.CORRIDOR.value] = max(corridor, self._unseen_room)
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
         self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
         self._grid: FrontierGrid | None = None  # the latest step's
@@ -360,14 +374,17 @@ class SemanticFrontierSearch:
     def _room_of(self, where: tuple[float, float]) -> tuple[str, float]:
         """The likeliest room type round ``where`` given the objects remembered within
         near_max_m of it (naive Bayes over the model's room table, uniform prior), and the
-        target's expected likelihood there; ("", 0) without a table or objects."""
+        target's expected likelihood there; ("", 0) without a table or objects (with no objects
+        and FrontierWeights.unseen_room_prior, "" and the likelihood averaged over the types)."""
         if where in self._rooms_near:
             return self._rooms_near[where]
         near = {m.class_name for m in self._memory.objects
                 if math.hypot(m.x - where[0], m.y - where[1]) <= self.weights.near_max_m
                 and m.class_name != self.config.target}
         result = ("", 0.0)
-        if self._rooms and near:
+        if self._rooms and not near and self.weights.unseen_room_prior:
+            result = ("", self._unseen_room)
+        elif self._rooms and near:
             logs = {place: sum(math.log(min(1.0, shares.get(name, 0.0) + ROOM_SMOOTHING))
                                for name in sorted(near))
                     for place, shares in self._rooms.items()}

@@ -150,6 +150,44 @@ def test_the_room_type_near_a_frontier_counts() -> None:
     assert any("(kitchen?)" in cand.class_name for cand in kitchen.candidates)
 
 
+def test_a_room_not_yet_told_promises_more_than_one_told_to_be_of_the_wrong_type() -> None:
+    from objnav.policy.frontier import FrontierWeights
+    from objnav.semantic.model import SemanticModel
+
+    # The nearer doorway opens by an oven (a kitchen: no teddy bears there), the farther one on
+    # nothing seen yet. Without the prior both score as rooms of no promise, and the nearer
+    # wins; with it, the room not yet told promises the average over the types.
+    # A corridor leads to rooms not yet told: it promises as much as they do.
+    classes = ("clock", "oven", "teddy bear", "umbrella")
+    model = SemanticModel("rooms", classes, np.zeros((4, 4)), rooms={
+        "bedroom": {"clock": 0.8, "teddy bear": 0.5}, "kitchen": {"oven": 0.9, "clock": 0.1},
+        "corridor": {"umbrella": 0.9}})
+    grid = map_grid(open_room(), -1.0, 0.0)
+
+    def first_choice(prior: bool, seen: str = "oven") -> c.Decision:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="teddy bear", model=model,
+            frontier_weights=FrontierWeights(unseen_room_prior=prior)), np.random.default_rng(0))
+        actions, _ = look_round(policy, 3.5, 1.5, grid=grid, seen=[(seen, 4, (5.6, 1.5))])
+        decision = actions[-1].decision
+        assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER
+        assert decision.goal is not None
+        return decision
+
+    plain = first_choice(False)
+    assert plain.goal is not None and plain.goal.position[0] > 5.0  # the kitchen's, nearer
+    assert "(kitchen?)" in plain.chosen_class
+    told = first_choice(True)
+    assert told.goal is not None and told.goal.position[0] < 0.5  # the room not yet told
+    unseen = [cand.relatedness for cand in told.candidates if cand.class_name == "frontier"]
+    kitchen = [cand.relatedness for cand in told.candidates if "(kitchen?)" in cand.class_name]
+    assert unseen and kitchen and min(unseen) > 1.3 * max(kitchen)
+    hall = first_choice(True, "umbrella")
+    values = {cand.class_name: cand.relatedness for cand in hall.candidates}
+    assert values["frontier (corridor?)"] == pytest.approx(values["frontier"], rel=0.05)
+    assert hall.goal is not None and hall.goal.position[0] > 5.0  # the nearer, as good
+
+
 def test_a_related_object_counts_by_how_likely_the_target_is_in_its_room() -> None:
     from objnav.policy.frontier import FrontierWeights
     from objnav.semantic.model import SemanticModel
@@ -357,6 +395,10 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     values = json.loads(config.to_json())
     del values["frontier"]["looked_from_m"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier.looked_from_m == 0.0
+    values = json.loads(apply_setting(config, "frontier.unseen_room_prior", "true").to_json())
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier.unseen_room_prior is True
+    del values["frontier"]["unseen_room_prior"]
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier.unseen_room_prior is False
     with pytest.raises(PolicyError, match="distance_scale_m"):
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):
