@@ -86,8 +86,9 @@ class FrontierWeights:
     near_max_m: float = 3.0
     # The room a frontier opens on, told from the objects seen near it by the model's room
     # table (objnav.semantic.model.SemanticModel.rooms), adds room_weight times how likely the
-    # target is in a room of that type (1 for the likeliest type).
-    room_weight: float = 0.5
+    # target is in a room of that type (1 for the likeliest type). 0.5 until the prior for
+    # rooms not yet told (unseen_room_prior) made the term tell rooms apart; swept with it.
+    room_weight: float = 1.0
     min_relatedness: float = 0.15  # less related objects are not worth a detour
     # A related object's worth scales by 1 - object_room_weight * (1 - how likely the target is
     # in the room it stands in, told as for frontiers; 1 for the likeliest type): a book or a
@@ -108,8 +109,9 @@ class FrontierWeights:
     # room term is the target's likelihood averaged over the room types (what an unseen room
     # promises), not 0, so that a frontier of a room told to be of the wrong type (a kitchen,
     # for a keyboard) is worth less than one of a room not yet told; a corridor, which leads
-    # to rooms not yet told, promises at least as much.
-    unseen_room_prior: bool = False
+    # to rooms not yet told, promises at least as much. Before it (false), an unseen room
+    # promised what a room of the least likely type did: nothing.
+    unseen_room_prior: bool = True
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it

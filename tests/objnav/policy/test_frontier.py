@@ -136,17 +136,17 @@ def test_the_room_type_near_a_frontier_counts() -> None:
     def first_choice(seen: str) -> c.Decision:
         policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
             target="teddy bear", model=model), np.random.default_rng(0))
-        actions, _ = look_round(policy, 1.5, 1.5, grid=grid, seen=[(seen, 4, (5.6, 1.5))])
+        actions, _ = look_round(policy, 3.0, 1.5, grid=grid, seen=[(seen, 4, (5.6, 1.5))])
         decision = actions[-1].decision
         assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER
         assert decision.goal is not None
         return decision
 
     bedroom = first_choice("clock")
-    assert bedroom.goal is not None and bedroom.goal.position[0] > 5.0  # the far doorway
+    assert bedroom.goal is not None and bedroom.goal.position[0] > 5.0  # the doorway by the clock
     assert "(bedroom?)" in bedroom.chosen_class
     kitchen = first_choice("oven")
-    assert kitchen.goal is not None and kitchen.goal.position[0] < 0.5  # the nearer one
+    assert kitchen.goal is not None and kitchen.goal.position[0] < 0.5  # the one away from the oven
     assert any("(kitchen?)" in cand.class_name for cand in kitchen.candidates)
 
 
@@ -386,12 +386,13 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     values = json.loads(config.to_json())
     del values["frontier"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
-        object_room_weight=0.0)
+        room_weight=0.5, object_room_weight=0.0, unseen_room_prior=False)
     values = json.loads(config.to_json())
     del values["frontier"]["object_room_weight"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier == FrontierWeights(
         room_weight=1.5, object_room_weight=0.0)
     assert FrontierWeights().object_room_weight == 0.0  # a setting, off by default
+    assert FrontierWeights().unseen_room_prior and FrontierWeights().room_weight == 1.0
     values = json.loads(config.to_json())
     del values["frontier"]["looked_from_m"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier.looked_from_m == 0.0
