@@ -114,6 +114,7 @@ class EpisodeConfig:
             frontier_values.setdefault("object_room_weight", 0.0)
             frontier_values.setdefault("looked_from_m", 0.0)
             frontier_values.setdefault("unseen_room_prior", False)
+            frontier_values.setdefault("near_by_walk", False)
             # The room weight was 0.5 then (every log with the group has it).
             frontier_values.setdefault("room_weight", 0.5)
             frontier = FrontierWeights(**frontier_values)

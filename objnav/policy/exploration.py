@@ -225,6 +225,34 @@ def travel_field(grid: FrontierGrid, start: tuple[float, float], window: Window,
     return TravelField(window, filled, res, origin)
 
 
+def window_around(grid: FrontierGrid, centre: tuple[float, float], radius_m: float) -> Window:
+    """The grid's cells within ``radius_m`` of ``centre`` in x and in y (clipped to the grid)."""
+    res, origin = grid.resolution, grid.origin
+    lo_col = math.floor((centre[0] - radius_m - origin) / res)
+    lo_row = math.floor((centre[1] - radius_m - origin) / res)
+    hi_col = math.floor((centre[0] + radius_m - origin) / res) + 1
+    hi_row = math.floor((centre[1] + radius_m - origin) / res) + 1
+    return (max(0, lo_row), min(grid.cells, hi_row), max(0, lo_col), min(grid.cells, hi_col))
+
+
+def free_side(grid: FrontierGrid, point: tuple[float, float],
+              toward: tuple[float, float]) -> tuple[float, float]:
+    """The first point on the line from ``point`` to ``toward`` whose cell is not occupied:
+    where an object standing on furniture is walked up to from where it was seen (a book on a
+    shelf against a wall is reached from the room it was seen from, not the one behind the
+    wall); ``toward`` itself when the whole line is occupied."""
+    res = grid.resolution
+    count = max(2, math.ceil(math.dist(point, toward) / (res / 2)) + 1)
+    for along in np.linspace(0.0, 1.0, count):
+        x = point[0] + along * (toward[0] - point[0])
+        y = point[1] + along * (toward[1] - point[1])
+        row = math.floor((y - grid.origin) / res)
+        col = math.floor((x - grid.origin) / res)
+        if not (0 <= row < grid.cells and 0 <= col < grid.cells) or not grid.occupied_cells[row, col]:
+            return (float(x), float(y))
+    return toward
+
+
 # Evidence per cell: a frame's depth point in it adds HIT, a frame that looks through it takes
 # one away, at most EVIDENCE_MAX; OCCUPIED_AT or more is an obstacle (two frames: a stray point
 # at a silhouette's edge is not).

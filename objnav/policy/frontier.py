@@ -35,9 +35,11 @@ from objnav.policy.exploration import (
     FrontierGrid,
     TravelField,
     find_frontiers,
+    free_side,
     in_sight,
     known_window,
     travel_field,
+    window_around,
 )
 from objnav.policy.memory import GivenUp, ObjectMemory, Remembered
 from objnav.policy.navigation import (
@@ -112,6 +114,12 @@ class FrontierWeights:
     # to rooms not yet told, promises at least as much. Before it (false), an unseen room
     # promised what a room of the least likely type did: nothing.
     unseen_room_prior: bool = True
+    # An object is near a frontier when the walk to it from the frontier's goal (fast marching
+    # over the map's cells that are not occupied, to the first free point on the object's line
+    # of sight to where it was seen from) is at most near_max_m, not the straight line: the
+    # objects behind a wall (an office's bookshelf behind a bedroom's wall) no longer tell the
+    # room a frontier opens on, nor promise what is related to them. Off (false): straight.
+    near_by_walk: bool = False
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9
     looked_at_m: float = 1.2  # objects this close to one reached count as visited with it
@@ -257,6 +265,8 @@ class SemanticFrontierSearch:
             corridor = self._target_in_room[RoomType.CORRIDOR.value]
             self._target_in_room[RoomType.CORRIDOR.value] = max(corridor, self._unseen_room)
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
+        # FrontierWeights.near_by_walk: per frontier goal, the walk to each object near it.
+        self._walks: dict[tuple[float, float], dict[int, float]] = {}
         self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
         self._grid: FrontierGrid | None = None  # the latest step's
         # SearchRevision.VIEW_AWARE: the frontier goal being looked at (_Viewing).
@@ -302,6 +312,10 @@ class SemanticFrontierSearch:
         scored: list[tuple[float, _Goal, Candidate]] = []
         frontiers = find_frontiers(grid, w.min_frontier_cells, window,
                                    w.gain_radius_m if self._view_aware else None)
+        self._walks = {}
+        if w.near_by_walk:
+            self._walks = {frontier.goal: self._walk_to_objects(grid, frontier)
+                           for frontier in frontiers}
         for index, frontier in enumerate(frontiers):
             scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
                                                    related))
@@ -346,12 +360,21 @@ class SemanticFrontierSearch:
         if not math.isfinite(distance):
             return []
         promise, near = 0.0, ""
+        walks = self._walks.get(frontier.goal) if w.near_by_walk else None
         for memory, relatedness in related:
-            apart = math.hypot(memory.x - frontier.centroid[0], memory.y - frontier.centroid[1])
+            if walks is None:
+                apart = math.hypot(memory.x - frontier.centroid[0], memory.y - frontier.centroid[1])
+            else:
+                apart = walks.get(id(memory), math.inf)
             value = relatedness * math.exp(-apart / w.near_scale_m) if apart <= w.near_max_m else 0.0
             if value > promise:
                 promise, near = value, memory.class_name
-        room, room_value = self._room_of(frontier.centroid)
+        if walks is None:
+            room, room_value = self._room_of(frontier.centroid)
+        else:
+            room, room_value = self._room_told(
+                frontier.centroid, {m.class_name for m in self._memory.objects
+                                    if walks.get(id(m), math.inf) <= w.near_max_m})
         size = min(1.0, math.sqrt(frontier.cells / 20))
         if self._view_aware:
             size *= min(1.0, frontier.gain_m2 / w.gain_full_m2)
@@ -363,6 +386,27 @@ class SemanticFrontierSearch:
         goal = _Goal(_Kind.FRONTIER, gx, gy, score, label, blind=travel is None,
                      travel=distance)
         return [(score, goal, Candidate(label, value, score, distance, (gx, gy, 0.0), index))]
+
+    def _walk_to_objects(self, grid: FrontierGrid, frontier: Frontier) -> dict[int, float]:
+        """FrontierWeights.near_by_walk: the walk (m) from the frontier's goal to every object
+        remembered within near_max_m of it in a straight line, keyed by the object's id(); an
+        object walled off within that reach is left out."""
+        reach = self.weights.near_max_m
+        gx, gy = frontier.goal
+        near = [m for m in self._memory.objects
+                if m.class_name != self.config.target and math.hypot(m.x - gx, m.y - gy) <= reach]
+        if not near:
+            return {}
+        field = travel_field(grid, frontier.goal, window_around(grid, frontier.goal, reach),
+                             clear_radius_m=grid.resolution)
+        walks: dict[int, float] = {}
+        for memory in near:
+            where = (memory.x, memory.y)
+            side = free_side(grid, where, memory.seen_from or frontier.goal)
+            walk = field.at(*side) + math.dist(side, where)
+            if walk <= reach:
+                walks[id(memory)] = walk
+        return walks
 
     def _turn_m(self, x: float, y: float) -> float:
         """SearchRevision.PROGRESS_AWARE: the travel (m) forgone while turning in place to face (x, y) from
@@ -381,8 +425,15 @@ class SemanticFrontierSearch:
         if where in self._rooms_near:
             return self._rooms_near[where]
         near = {m.class_name for m in self._memory.objects
-                if math.hypot(m.x - where[0], m.y - where[1]) <= self.weights.near_max_m
-                and m.class_name != self.config.target}
+                if math.hypot(m.x - where[0], m.y - where[1]) <= self.weights.near_max_m}
+        return self._room_told(where, near)
+
+    def _room_told(self, where: tuple[float, float], near: set[str]) -> tuple[str, float]:
+        """_room_of's reading from the classes ``near`` (the target's own left out), cached
+        for ``where`` until the next candidates."""
+        if where in self._rooms_near:
+            return self._rooms_near[where]
+        near = near - {self.config.target}
         result = ("", 0.0)
         if self._rooms and not near and self.weights.unseen_room_prior:
             result = ("", self._unseen_room)

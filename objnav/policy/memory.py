@@ -22,6 +22,8 @@ class Remembered:
     visited: bool = False
     # The robot's distance from it at its nearest detection so far (m).
     nearest_seen_m: float = math.inf
+    # Where the robot stood at that detection: the object's line of sight runs to it.
+    seen_from: tuple[float, float] | None = None
 
 
 class ObjectMemory:
@@ -42,8 +44,9 @@ class ObjectMemory:
                 self.objects.append(known)
             else:  # running average: estimates from nearer views refine it
                 known.x, known.y = (known.x + where[0]) / 2, (known.y + where[1]) / 2
-            known.nearest_seen_m = min(known.nearest_seen_m,
-                                       math.hypot(where[0] - rx, where[1] - ry))
+            seen_m = math.hypot(where[0] - rx, where[1] - ry)
+            if seen_m < known.nearest_seen_m:
+                known.nearest_seen_m, known.seen_from = seen_m, (float(rx), float(ry))
 
     def nearest(self, class_name: str, x: float, y: float) -> Remembered | None:
         """The remembered object of ``class_name`` nearest to (x, y)."""

@@ -5,15 +5,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from objnav.mapping.grid import FREE, OCCUPIED, UNKNOWN
 from objnav.policy.exploration import (
     DepthMap,
     find_frontiers,
+    free_side,
     frontier_cells,
     in_sight,
     known_window,
     travel_field,
+    window_around,
 )
 from tests.objnav.policy.observations import map_grid, room
 
@@ -140,3 +143,33 @@ def test_a_line_of_sight_passes_the_grown_rim_but_not_an_obstacle() -> None:
     assert in_sight(grid, (1.0, 1.45), (3.5, 1.45), grown_m=0.2)  # past its end, in the rim
     assert not in_sight(grid, (1.0, 1.45), (3.5, 1.45))  # the rim counts when not told
     assert in_sight(grid, (2.1, 1.0), (1.0, 1.0), skip_m=0.5)  # from inside the rim, outward
+
+
+def test_an_object_on_a_shelf_against_a_wall_is_walked_up_to_from_where_it_was_seen() -> None:
+    # A wall 0.1 m thick at x 2.0 with a shelf 0.3 m deep against its east side (x 2.1 to 2.4,
+    # y 0.5 to 1.5): occupied from x 2.0 to 2.4 along the shelf. A book on the shelf.
+    cells = np.full((40, 80), FREE, dtype=np.int8)
+    cells[:, 40:42] = OCCUPIED
+    cells[10:30, 42:48] = OCCUPIED
+    grid = map_grid(cells, 0.0, 0.0, inflated_m=0.2)
+    book = (2.25, 1.0)
+    east = free_side(grid, book, (3.5, 1.0))
+    west = free_side(grid, book, (0.5, 1.0))
+    assert 2.4 <= east[0] <= 2.45 and east[1] == 1.0  # seen from the shelf's room
+    assert 1.95 <= west[0] < 2.0 and west[1] == 1.0  # seen through the wall's other side
+    assert free_side(grid, (3.0, 1.0), (3.5, 1.0)) == (3.0, 1.0)  # on free floor already
+    # From the east room the walk to the free side it was seen from is the straight line; to
+    # the west side it goes round the wall's end (the map knows nothing beyond y 0 and 2 m).
+    walk = travel_field(grid, (3.5, 1.0), window_around(grid, (3.5, 1.0), 3.0))
+    assert walk.at(*east) < 1.15 and walk.at(*west) > 2.5
+
+
+def test_a_window_around_a_point_is_clipped_to_the_grid() -> None:
+    grid = map_grid(np.full((40, 80), FREE, dtype=np.int8), 0.0, 0.0)
+    r0, r1, c0, c1 = window_around(grid, (1.0, 1.0), 0.5)
+    assert (r1 - r0, c1 - c0) == (21, 21)
+    assert grid.origin + r0 * grid.resolution == pytest.approx(0.5)
+    corner = grid.origin + 0.1
+    assert window_around(grid, (corner, corner), 1.0)[::2] == (0, 0)
+    far = grid.origin + grid.cells * grid.resolution - 0.1
+    assert window_around(grid, (far, far), 1.0)[1::2] == (grid.cells, grid.cells)

@@ -188,6 +188,40 @@ def test_a_room_not_yet_told_promises_more_than_one_told_to_be_of_the_wrong_type
     assert hall.goal is not None and hall.goal.position[0] > 5.0  # the nearer, as good
 
 
+def test_an_object_behind_a_wall_tells_no_room_when_near_is_walked() -> None:
+    from objnav.policy.frontier import FrontierWeights
+    from objnav.semantic.model import SemanticModel
+
+    # An oven stands in the room beyond the top wall, 2.9 m from the east doorway in a
+    # straight line and 4.5 m from it on foot (out of the doorway and round the wall's end).
+    # Read in a straight line, it tells the east doorway a kitchen's (no teddy bears there),
+    # and the robot takes the west one, farther; walked, neither doorway is told, and the
+    # nearer wins.
+    classes = ("clock", "oven", "teddy bear")
+    model = SemanticModel("rooms", classes, np.zeros((3, 3)), rooms={
+        "bedroom": {"clock": 0.8, "teddy bear": 0.5}, "kitchen": {"oven": 0.9, "clock": 0.1}})
+    cells = np.pad(open_room(), ((0, 30), (0, 0)), constant_values=UNKNOWN)  # 1.5 m beyond
+    grid = map_grid(cells, -1.0, 0.0)
+    oven = (4.0, 3.6)
+
+    def first_choice(by_walk: bool) -> c.Decision:
+        policy = make_policy(Strategy.SEMANTIC_FRONTIER, PolicyConfig(
+            target="teddy bear", model=model,
+            frontier_weights=FrontierWeights(near_by_walk=by_walk)), np.random.default_rng(0))
+        actions, _ = look_round(policy, 3.5, 1.5, grid=grid, seen=[("oven", 4, oven)])
+        decision = actions[-1].decision
+        assert decision is not None and decision.mode is c.DecisionMode.EXPLORE_FRONTIER
+        assert decision.goal is not None
+        return decision
+
+    straight = first_choice(False)
+    assert straight.goal is not None and straight.goal.position[0] < 0.5
+    assert any("(kitchen?)" in cand.class_name for cand in straight.candidates)
+    walked = first_choice(True)
+    assert walked.goal is not None and walked.goal.position[0] > 5.0
+    assert not any("(" in cand.class_name for cand in walked.candidates)
+
+
 def test_a_related_object_counts_by_how_likely_the_target_is_in_its_room() -> None:
     from objnav.policy.frontier import FrontierWeights
     from objnav.semantic.model import SemanticModel
@@ -400,6 +434,10 @@ def test_the_weights_are_episode_settings_that_reach_the_policy() -> None:
     assert EpisodeConfig.from_json(json.dumps(values)).frontier.unseen_room_prior is True
     del values["frontier"]["unseen_room_prior"]
     assert EpisodeConfig.from_json(json.dumps(values)).frontier.unseen_room_prior is False
+    values = json.loads(apply_setting(config, "frontier.near_by_walk", "true").to_json())
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier.near_by_walk is True
+    del values["frontier"]["near_by_walk"]  # recorded before the setting: straight lines
+    assert EpisodeConfig.from_json(json.dumps(values)).frontier.near_by_walk is False
     with pytest.raises(PolicyError, match="distance_scale_m"):
         FrontierWeights(distance_scale_m=0.0)
     with pytest.raises(ReplayError, match=r"frontier\.room_weight=-1"):

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from objnav.policy.memory import GivenUp
+import math
+
+from objnav.policy.memory import GivenUp, ObjectMemory
+from tests.objnav.policy.observations import observe
 
 S = 1_000_000_000
 
@@ -32,3 +35,13 @@ def test_without_for_good_nothing_is_ruled_out_for_good() -> None:
         given_up.add(when * S, 1.0, 2.0)
     assert given_up.ruled_out(80 * S, 1.0, 2.0)
     assert not given_up.ruled_out(91 * S, 1.0, 2.0)
+
+
+def test_an_object_remembers_where_the_robot_stood_at_its_nearest_detection() -> None:
+    memory = ObjectMemory()
+    memory.remember(observe(0, 0.0, 0.0, 0.0, [("book", 2, (3.0, 0.0))]))
+    memory.remember(observe(1, 1.0, 1.0, 0.0, [("book", 2, (3.0, 0.0))]))  # nearer
+    memory.remember(observe(2, -2.0, 0.0, 0.0, [("book", 2, (3.0, 0.0))]))  # farther
+    [book] = memory.objects
+    assert book.seen_from == (1.0, 1.0)
+    assert book.nearest_seen_m == math.hypot(2.0, 1.0)
