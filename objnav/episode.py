@@ -28,6 +28,8 @@ from objnav.policy import (
 )
 from objnav.policy.base import DEFAULT_SEARCH, SearchRevision
 from objnav.policy.frontier import FrontierWeights
+from objnav.policy.random_move import RandomMoveWeights
+from objnav.policy.semantic_search import SemanticWeights
 from objnav.semantic.errors import SemanticError
 from objnav.semantic.model import SemanticModel
 from objnav.semantic.paper import resolve_model
@@ -68,6 +70,9 @@ class EpisodeConfig:
     search_revision: SearchRevision = DEFAULT_SEARCH
     # How semantic-frontier scores its goals (--set frontier.room_weight=1.0 and the like).
     frontier: FrontierWeights = field(default_factory=FrontierWeights)
+    # How the decision node (semantic) chooses and moves at random (--set
+    # semantic.min_relatedness=0.2, --set semantic.random_move.open_min_m2=1 and the like).
+    semantic: SemanticWeights = field(default_factory=SemanticWeights)
     # The TF tree (/tf, /tf_static, /ground_truth/tf, REP 105 frame names) and the detections
     # drawn for Foxglove (/detections/annotations).
     publish_tf: bool = True
@@ -118,6 +123,10 @@ class EpisodeConfig:
             # The room weight was 0.5 then (every log with the group has it).
             frontier_values.setdefault("room_weight", 0.5)
             frontier = FrontierWeights(**frontier_values)
+            # Logs from before the decision node's weights were settings ran these defaults.
+            semantic_values = values.pop("semantic", {})
+            random_move = RandomMoveWeights(**semantic_values.pop("random_move", {}))
+            semantic = SemanticWeights(**semantic_values, random_move=random_move)
             strategy = Strategy(values.pop("strategy"))
             # Logs from before localisation and mapping existed ran on the wheel odometry.
             localisation = Localisation(values.pop("localisation", Localisation.ODOMETRY.value))
@@ -135,7 +144,7 @@ class EpisodeConfig:
             values["slam_revision"] = SlamRevision(
                 values.get("slam_revision", SlamRevision.ORIGINAL))
             return cls(**values, strategy=strategy, localisation=localisation, camera=camera,
-                       robot=robot, oracle=oracle, frontier=frontier)
+                       robot=robot, oracle=oracle, frontier=frontier, semantic=semantic)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
             raise EpisodeError(f"not an episode configuration: {err}") from None
 
@@ -213,7 +222,8 @@ def episode_brain(config: EpisodeConfig, instance_classes: dict[int, str] | None
             target=config.target, model=model, ground_truth=truth,
             max_linear_mps=config.robot.max_linear_mps,
             max_angular_rps=config.robot.max_angular_rps, robot_radius_m=config.robot.radius_m,
-            search_revision=config.search_revision, frontier_weights=config.frontier),
+            search_revision=config.search_revision, frontier_weights=config.frontier,
+            semantic_weights=config.semantic),
             np.random.default_rng(policy_seed))
     except PolicyError as err:
         raise EpisodeError(f"strategy {config.strategy.value}: {err}") from None

@@ -16,6 +16,7 @@ from objnav.semantic.model import SemanticModel
 
 if TYPE_CHECKING:
     from objnav.policy.frontier import FrontierWeights
+    from objnav.policy.semantic_search import SemanticWeights
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,6 +158,8 @@ class PolicyConfig:
     search_revision: SearchRevision = LATEST_SEARCH
     # semantic-frontier's scoring (None: objnav.policy.frontier.FrontierWeights' defaults).
     frontier_weights: FrontierWeights | None = None
+    # The decision node's (semantic's; None: objnav.policy.semantic_search.SemanticWeights').
+    semantic_weights: SemanticWeights | None = None
 
 
 @dataclass(frozen=True)

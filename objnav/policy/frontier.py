@@ -118,7 +118,10 @@ class FrontierWeights:
     # over the map's cells that are not occupied, to the first free point on the object's line
     # of sight to where it was seen from) is at most near_max_m, not the straight line: the
     # objects behind a wall (an office's bookshelf behind a bedroom's wall) no longer tell the
-    # room a frontier opens on, nor promise what is related to them. Off (false): straight.
+    # room a frontier opens on, nor promise what is related to them. Off: the room reading got
+    # truer (on the apartment's logs 90 rooms told wrong where there were 137), but SPL went
+    # 0.626 -> 0.658 on the tuning apartments (generated 4000-4007), 0.657 -> 0.643 in the
+    # apartment and 0.710 -> 0.706 on the evaluation apartments (generated 3000-3007).
     near_by_walk: bool = False
     switch_margin: float = 1.25  # a new choice must beat the current one by this factor
     object_arrive_m: float = 0.9

@@ -22,12 +22,14 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+import numpy.typing as npt
 from scipy import ndimage
 
 from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Observation, PolicyConfig, SearchRevision
+from objnav.policy.errors import PolicyError
 from objnav.policy.exploration import FrontierGrid, frontier_cells, known_window, travel_field
 from objnav.policy.navigation import CLEARANCE_M, Navigator, distance_to, half_fov, wrap
 from objnav.policy.random_search import RandomSearch
@@ -73,6 +75,18 @@ class RandomMoveWeights:
     # cells within look_unknown_m that the map's free space borders and a line of sight reaches
     # (look_sweep), the shorter way round; none where there are none.
     look_sweep: bool = True
+    # The unseen cells beside a frontier cell must join into at least this much unseen floor
+    # (m², within the map's window) for the cells near it to count as next to unseen space:
+    # a pocket the map has not seen behind a table's legs or beside a bed, walled in by what
+    # it has seen, shows little (0: every frontier cell counts). 0 for the decision node: at 1
+    # in the apartment two teddy-bear searches of 31 never left the kitchen and the office.
+    open_min_m2: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if isinstance(value, float) and not (math.isfinite(value) and value >= 0):
+                raise PolicyError(f"random move weight {name} must be a finite number at "
+                                  f"least 0, got {value}")
 
 
 class MoveKind(Enum):
@@ -320,6 +334,9 @@ class RandomMoves:
         unknown = ~(free | grid.occupied_cells[r0:r1, c0:c1])
         if self._kept:  # the map's frontier: what lies behind walls is unknown too
             unknown = frontier_cells(free, grid.occupied_cells[r0:r1, c0:c1])
+            if w.open_min_m2 > 0:
+                unknown &= beside_open_unseen(free, grid.occupied_cells[r0:r1, c0:c1],
+                                              res, w.open_min_m2)
         if unknown.any():
             weight *= np.where(ndimage.distance_transform_edt(~unknown) * res <= w.unknown_m,
                                w.unknown_gain, 1.0)
@@ -330,6 +347,20 @@ class RandomMoves:
         row, col = divmod(flat, c1 - c0)
         goal = (origin + (c0 + col + 0.5) * res, origin + (r0 + row + 0.5) * res)
         return goal, float(travel.distance[row, col]), float(apart[row, col])
+
+
+def beside_open_unseen(free: npt.NDArray[np.bool_], occupied: npt.NDArray[np.bool_],
+                       resolution: float, min_m2: float) -> npt.NDArray[np.bool_]:
+    """Cells with an unseen cell above, below, left or right of them that belongs to at least
+    ``min_m2`` of unseen cells joined together (eight-neighbourhood; cells beyond the array's
+    edge count as unseen and joined to every unseen cell on its border)."""
+    unseen = np.pad(~(free | occupied), 1, constant_values=True)
+    labels, count = ndimage.label(unseen, structure=np.ones((3, 3), dtype=bool))
+    area = np.bincount(labels.ravel(), minlength=count + 1) * resolution ** 2
+    area[0] = 0.0
+    open_unseen = (area >= min_m2)[labels]
+    return np.asarray(open_unseen[:-2, 1:-1] | open_unseen[2:, 1:-1]
+                      | open_unseen[1:-1, :-2] | open_unseen[1:-1, 2:])
 
 
 # look_sweep: a line of sight is blocked where it crosses this much of the grown obstacles (a

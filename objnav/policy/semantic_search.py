@@ -29,6 +29,7 @@ from objnav.mapping.grid import MapGrid
 from objnav.messages.convert import Candidate, Decision, DecisionMode, Pose, Velocity
 from objnav.planning import PlanStatus
 from objnav.policy.base import Action, DecisionCount, Observation, PolicyConfig, SearchRevision
+from objnav.policy.errors import PolicyError
 from objnav.policy.exploration import FrontierGrid
 from objnav.policy.memory import ObjectMemory, Remembered
 from objnav.policy.navigation import Navigator, TargetRule, half_fov, wrap
@@ -55,6 +56,16 @@ class SemanticWeights:
     look_reach_m: float = 3.5
     random_move: RandomMoveWeights = field(default_factory=RandomMoveWeights)
 
+    def __post_init__(self) -> None:
+        for name in ("distance_scale_m", "switch_margin", "arrive_m", "look_reach_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise PolicyError(f"semantic weight {name} must be a positive number, got {value}")
+        for name in ("min_relatedness", "looked_at_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise PolicyError(f"semantic weight {name} must be a number at least 0, got {value}")
+
 
 class _Phase(Enum):
     EXPLORE = "explore"
@@ -67,7 +78,7 @@ class SemanticSearch:
     def __init__(self, config: PolicyConfig, rng: np.random.Generator,
                  weights: SemanticWeights | None = None) -> None:
         self.config = config
-        self.weights = weights or SemanticWeights()
+        self.weights = weights or config.semantic_weights or SemanticWeights()
         self._navigator = Navigator(config)
         self._target = TargetRule(config, self._navigator)
         self._explorer = RandomMoves(config, rng, self._navigator, self.weights.random_move)

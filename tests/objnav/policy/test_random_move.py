@@ -6,13 +6,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from objnav.mapping.grid import FREE, OCCUPIED, UNKNOWN, MapGrid
 from objnav.messages import convert as c
 from objnav.policy import PolicyConfig, Strategy, make_policy
 from objnav.policy.base import SearchRevision
+from objnav.policy.errors import PolicyError
 from objnav.policy.navigation import Navigator
-from objnav.policy.random_move import FULL_TURN, MoveKind, RandomMoves, look_sweep
+from objnav.policy.random_move import (
+    FULL_TURN,
+    MoveKind,
+    RandomMoves,
+    RandomMoveWeights,
+    beside_open_unseen,
+    look_sweep,
+)
 from objnav.semantic.paper import load_model
 from tests.objnav.policy.observations import drive, map_grid, observe, room
 
@@ -209,3 +218,53 @@ def test_revision_next_turns_at_a_goal_no_farther_than_the_unseen_needs() -> Non
     assert all(r == "nothing related in view: there: looking around" for r in old[1:])
     assert len(old) >= 3
     assert all("degrees" in r for r in new[1:])  # partial turns only
+
+
+# --- RandomMoveWeights.open_min_m2 ---------------------------------------------------------------
+
+def test_a_walled_in_pocket_of_unseen_floor_no_longer_draws_goals() -> None:
+    # A hall 10 m long, seen up to x 8 m, with an unseen pocket 0.4 m square at (3, 0) (a
+    # table's shadow, walled in by what the map has seen). Every frontier cell counts as next
+    # to unseen space by default; with open_min_m2 the pocket's do not, and the draws go to
+    # the open end instead. Still a draw.
+    cells = room(10.0, 3.0, unknown_beyond=9.0)
+    cells[22:30, 72:80] = UNKNOWN  # x 2.6 to 3.0 in the grid's frame, y -0.4 to 0.0
+    grid = map_grid(cells, -1.0, -1.5)
+
+    def goals(open_min_m2: float) -> list[tuple[float, float]]:
+        drawn = []
+        for seed in range(24):
+            navigator = Navigator(CONFIG)
+            moves = RandomMoves(CONFIG, np.random.default_rng(seed), navigator,
+                                RandomMoveWeights(open_min_m2=open_min_m2))
+            yaw, t, move = 0.0, 0.0, None
+            while move is None or move.kind is MoveKind.LOOK:
+                o = observe(t, 0.0, 0.0, yaw, grid=grid)
+                navigator.observe(o)
+                moves.note_position(o)
+                _, move = moves.act(o)
+                t, yaw = t + 0.1, yaw + 0.13
+            assert move.kind is MoveKind.GOAL and move.goal is not None
+            drawn.append(move.goal)
+        return drawn
+
+    def by_pocket(drawn: list[tuple[float, float]]) -> int:
+        return sum(math.hypot(x - 2.8, y + 0.2) <= 1.2 for x, y in drawn)
+
+    every, open_only = goals(0.0), goals(1.0)
+    assert by_pocket(every) >= by_pocket(open_only) + 6
+    assert sum(x > 6.0 for x, _ in open_only) > sum(x > 6.0 for x, _ in every)
+    assert len(set(open_only)) > 10
+
+
+def test_unseen_cells_count_as_open_only_when_enough_of_them_join() -> None:
+    free = np.ones((40, 40), dtype=bool)
+    occupied = np.zeros((40, 40), dtype=bool)
+    free[:, 35:] = False  # open: 40 x 5 cells of 0.1 m, joined to the unseen beyond the edge
+    free[10:13, 10:13] = False  # a pocket of 0.09 m²
+    beside = beside_open_unseen(free, occupied, 0.1, 1.0)
+    assert beside[:, 34].all() and not beside[1:-1, 33].any()  # the edge's rows border it
+    assert not beside[8:15, 8:15].any()
+    assert beside_open_unseen(free, occupied, 0.1, 0.05)[9, 11]  # small enough to count
+    with pytest.raises(PolicyError, match="open_min_m2"):
+        RandomMoveWeights(open_min_m2=-1.0)

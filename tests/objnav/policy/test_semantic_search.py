@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from objnav.episode import EpisodeConfig
 from objnav.mapping.grid import UNKNOWN, MapGrid
@@ -216,3 +217,30 @@ def test_revision_next_still_takes_the_target_during_the_look() -> None:
     action = p.act(observed(0.1, 0, 0, 0.12, [("cup", 7, (2.0, 0.5))]))
     assert action.decision is not None
     assert action.decision.mode is c.DecisionMode.APPROACH_TARGET
+
+
+def test_the_decision_nodes_weights_are_episode_settings_that_reach_the_policy() -> None:
+    import json
+
+    from objnav.episode import episode_brain, model_bytes
+    from objnav.policy.random_move import RandomMoveWeights
+    from objnav.policy.semantic_search import SemanticSearch, SemanticWeights
+    from replay.errors import ReplayError
+    from replay.settings import apply_setting
+
+    config = apply_setting(EpisodeConfig(strategy=Strategy.SEMANTIC),
+                           "semantic.random_move.open_min_m2", "1")
+    config = apply_setting(config, "semantic.min_relatedness", "0.2")
+    assert config.semantic == SemanticWeights(min_relatedness=0.2,
+                                              random_move=RandomMoveWeights(open_min_m2=1.0))
+    assert EpisodeConfig.from_json(config.to_json()) == config
+    policy = episode_brain(config, {1: "cup"}, model_bytes(config)).policy
+    assert isinstance(policy, SemanticSearch)
+    assert policy.weights.min_relatedness == 0.2
+    assert policy.weights.random_move.open_min_m2 == 1.0
+    # A log recorded before the weights were settings ran the defaults.
+    values = json.loads(config.to_json())
+    del values["semantic"]
+    assert EpisodeConfig.from_json(json.dumps(values)).semantic == SemanticWeights()
+    with pytest.raises(ReplayError, match=r"semantic\.distance_scale_m=0"):
+        apply_setting(config, "semantic.distance_scale_m", "0")
