@@ -131,6 +131,25 @@ def test_it_turns_round_on_arrival_only_where_a_turn_shows_something_new() -> No
     assert len(looks(SearchRevision.GIVEN_UP_KEPT, box(unknown_beyond=4.0))) >= 3
 
 
+def goals_from_the_origin(grid: MapGrid, config: PolicyConfig, seeds: int,
+                          weights: RandomMoveWeights | None = None) -> list[tuple[float, float]]:
+    """The first goal drawn after the look round at (0, 0), for each of ``seeds`` seeds."""
+    drawn = []
+    for seed in range(seeds):
+        navigator = Navigator(config)
+        moves = RandomMoves(config, np.random.default_rng(seed), navigator, weights)
+        yaw, t, move = 0.0, 0.0, None
+        while move is None or move.kind is MoveKind.LOOK:
+            o = observe(t, 0.0, 0.0, yaw, grid=grid)
+            navigator.observe(o)
+            moves.note_position(o)
+            _, move = moves.act(o)
+            t, yaw = t + 0.1, yaw + 0.13
+        assert move.kind is MoveKind.GOAL and move.goal is not None
+        drawn.append(move.goal)
+    return drawn
+
+
 def test_revision_3_draws_the_new_space_nearer_at_hand() -> None:
     # A hall 12 m long, the robot at its west end: revision 2's draws favoured the cells
     # farthest from the trail, the far end 10 m off; revision 3 counts cells 3 m or more from
@@ -138,21 +157,8 @@ def test_revision_3_draws_the_new_space_nearer_at_hand() -> None:
     grid = map_grid(room(12.0, 3.0), -1.0, -1.5)
 
     def goals(revision: SearchRevision) -> list[tuple[float, float]]:
-        config = PolicyConfig(target="cup", search_revision=revision)
-        drawn = []
-        for seed in range(20):
-            navigator = Navigator(config)
-            moves = RandomMoves(config, np.random.default_rng(seed), navigator)
-            yaw, t, move = 0.0, 0.0, None
-            while move is None or move.kind is MoveKind.LOOK:
-                o = observe(t, 0.0, 0.0, yaw, grid=grid)
-                navigator.observe(o)
-                moves.note_position(o)
-                _, move = moves.act(o)
-                t, yaw = t + 0.1, yaw + 0.13
-            assert move.kind is MoveKind.GOAL and move.goal is not None
-            drawn.append(move.goal)
-        return drawn
+        return goals_from_the_origin(grid, PolicyConfig(target="cup", search_revision=revision),
+                                     20)
 
     old, new = goals(SearchRevision.SIDES_NEAR), goals(SearchRevision.GIVEN_UP_KEPT)
     assert np.mean([x for x, _ in new]) < np.mean([x for x, _ in old]) - 1.5
@@ -232,21 +238,7 @@ def test_a_walled_in_pocket_of_unseen_floor_no_longer_draws_goals() -> None:
     grid = map_grid(cells, -1.0, -1.5)
 
     def goals(open_min_m2: float) -> list[tuple[float, float]]:
-        drawn = []
-        for seed in range(24):
-            navigator = Navigator(CONFIG)
-            moves = RandomMoves(CONFIG, np.random.default_rng(seed), navigator,
-                                RandomMoveWeights(open_min_m2=open_min_m2))
-            yaw, t, move = 0.0, 0.0, None
-            while move is None or move.kind is MoveKind.LOOK:
-                o = observe(t, 0.0, 0.0, yaw, grid=grid)
-                navigator.observe(o)
-                moves.note_position(o)
-                _, move = moves.act(o)
-                t, yaw = t + 0.1, yaw + 0.13
-            assert move.kind is MoveKind.GOAL and move.goal is not None
-            drawn.append(move.goal)
-        return drawn
+        return goals_from_the_origin(grid, CONFIG, 24, RandomMoveWeights(open_min_m2=open_min_m2))
 
     def by_pocket(drawn: list[tuple[float, float]]) -> int:
         return sum(math.hypot(x - 2.8, y + 0.2) <= 1.2 for x, y in drawn)
