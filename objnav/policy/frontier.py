@@ -90,6 +90,7 @@ class FrontierWeights:
     # table (objnav.semantic.model.SemanticModel.rooms), adds room_weight times how likely the
     # target is in a room of that type (1 for the likeliest type). 0.5 until the prior for
     # rooms not yet told (unseen_room_prior) made the term tell rooms apart; swept with it.
+    # 2 gained on the tuning apartments (SPL +0.022, within chance) and lost in the apartment.
     room_weight: float = 1.0
     min_relatedness: float = 0.15  # less related objects are not worth a detour
     # A related object's worth scales by 1 - object_room_weight * (1 - how likely the target is
