@@ -269,8 +269,6 @@ class SemanticFrontierSearch:
             corridor = self._target_in_room[RoomType.CORRIDOR.value]
             self._target_in_room[RoomType.CORRIDOR.value] = max(corridor, self._unseen_room)
         self._rooms_near: dict[tuple[float, float], tuple[str, float]] = {}
-        # FrontierWeights.near_by_walk: per frontier goal, the walk to each object near it.
-        self._walks: dict[tuple[float, float], dict[int, float]] = {}
         self._view_aware = config.search_revision >= SearchRevision.VIEW_AWARE
         self._grid: FrontierGrid | None = None  # the latest step's
         # SearchRevision.VIEW_AWARE: the frontier goal being looked at (_Viewing).
@@ -316,13 +314,9 @@ class SemanticFrontierSearch:
         scored: list[tuple[float, _Goal, Candidate]] = []
         frontiers = find_frontiers(grid, w.min_frontier_cells, window,
                                    w.gain_radius_m if self._view_aware else None)
-        self._walks = {}
-        if w.near_by_walk:
-            self._walks = {frontier.goal: self._walk_to_objects(grid, frontier)
-                           for frontier in frontiers}
         for index, frontier in enumerate(frontiers):
             scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier, travel,
-                                                   related))
+                                                   related, grid))
         for memory, relatedness in related:
             if memory.visited or memory.nearest_seen_m <= w.looked_from_m:
                 continue
@@ -346,12 +340,12 @@ class SemanticFrontierSearch:
             # what is in view, and looking through the doorway clears it).
             for index, frontier in enumerate(frontiers):
                 scored.extend(self._frontier_candidate(observation.stamp_ns, index, frontier,
-                                                       None, related))
+                                                       None, related, grid))
         return sorted(scored, key=lambda s: (-s[0], s[1].kind.value, s[1].x, s[1].y))
 
     def _frontier_candidate(self, stamp_ns: int, index: int, frontier: Frontier,
-                            travel: TravelField | None, related: list[tuple[Remembered, float]]
-                            ) -> list[tuple[float, _Goal, Candidate]]:
+                            travel: TravelField | None, related: list[tuple[Remembered, float]],
+                            grid: FrontierGrid) -> list[tuple[float, _Goal, Candidate]]:
         """The frontier as a candidate; with ``travel`` None, at twice its straight distance."""
         w = self.weights
         gx, gy = frontier.goal
@@ -364,7 +358,7 @@ class SemanticFrontierSearch:
         if not math.isfinite(distance):
             return []
         promise, near = 0.0, ""
-        walks = self._walks.get(frontier.goal) if w.near_by_walk else None
+        walks = self._walk_to_objects(grid, frontier) if w.near_by_walk else None
         for memory, relatedness in related:
             if walks is None:
                 apart = math.hypot(memory.x - frontier.centroid[0], memory.y - frontier.centroid[1])
@@ -426,8 +420,6 @@ class SemanticFrontierSearch:
         near_max_m of it (naive Bayes over the model's room table, uniform prior), and the
         target's expected likelihood there; ("", 0) without a table or objects (with no objects
         and FrontierWeights.unseen_room_prior, "" and the likelihood averaged over the types)."""
-        if where in self._rooms_near:
-            return self._rooms_near[where]
         near = {m.class_name for m in self._memory.objects
                 if math.hypot(m.x - where[0], m.y - where[1]) <= self.weights.near_max_m}
         return self._room_told(where, near)
